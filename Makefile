@@ -1,0 +1,28 @@
+VENV ?= .venv
+PYTHON := $(VENV)/bin/python
+STAMP := $(VENV)/.simuser-setup
+
+.PHONY: setup test run bench lint clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml scripts/setup.sh
+	VENV=$(VENV) bash scripts/setup.sh
+	touch $@
+
+lint: setup
+	$(PYTHON) -m ruff check .
+	$(PYTHON) -m ruff format --check .
+	$(PYTHON) -m mypy sim
+
+test: lint
+	$(PYTHON) -m pytest
+
+run: setup
+	$(VENV)/bin/simuser bench
+
+bench: setup
+	$(VENV)/bin/simuser bench
+
+clean:
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,161 @@
+"""``simuser bench``: throughput of the simulated user, measured in one run.
+
+Every figure is printed as one JSON line. Ratios compare figures measured in this same run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from sim.body import MUSCLES
+from sim.env import SimUserEnv
+from sim.perception import EYE_CAMERA, EYE_GEOM_GROUPS
+from sim.rendering import CameraView, OffscreenRenderer
+from sim.vec_env import BatchVecEnv
+
+TIMER_STAGES = (
+    "STEP",
+    "FORWARD",
+    "POSITION",
+    "VELOCITY",
+    "ACTUATION",
+    "CONSTRAINT",
+    "ADVANCE",
+    "POS_KINEMATICS",
+    "POS_INERTIA",
+    "POS_COLLISION",
+    "POS_MAKE",
+    "POS_PROJECT",
+)
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    seconds: float = 3.0
+    """Measuring time of each figure."""
+    vec_envs: int = 16
+    """Simulations in the vectorised env."""
+    rounds: int = 5
+    """Alternating rounds of the figures that are compared (raw physics with one env, one env
+    with the vectorised env); each figure is the median over rounds."""
+
+
+def _rate(step: Callable[[], int], seconds: float) -> float:
+    """Calls of ``step`` (each returning how many env or physics steps it made) per second."""
+    warm_up_until = time.perf_counter() + min(0.5, seconds / 4)
+    while time.perf_counter() < warm_up_until:
+        step()
+    done, start = 0, time.perf_counter()
+    while (elapsed := time.perf_counter() - start) < seconds:
+        done += step()
+    return done / elapsed
+
+
+def _emit(metric: str, value: float, unit: str, **extra) -> None:
+    print(json.dumps({"metric": metric, "value": round(value, 3), "unit": unit, **extra}), flush=True)
+
+
+def _env_stepper(env: SimUserEnv, rng: np.random.Generator) -> Callable[[], int]:
+    env.reset(seed=0)
+    actions = rng.uniform(-1, 1, size=(64, len(MUSCLES))).astype(np.float32)
+    counter = iter(range(1 << 62))
+
+    def step() -> int:
+        *_, terminated, truncated, _ = env.step(actions[next(counter) % len(actions)])
+        if terminated or truncated:
+            env.reset()
+        return 1
+
+    return step
+
+
+def run(config: BenchConfig = BenchConfig()) -> None:
+    rng = np.random.default_rng(0)
+    cores = len(os.sched_getaffinity(0))
+
+    # Raw physics of the compiled pointing model, as the env configures it, under controls that
+    # change every control step like the env's; alternated with the env so both see the same machine.
+    env = SimUserEnv(vision=False)
+    model, data = env.model, mujoco.MjData(env.model)
+    excitations = rng.uniform(0, 1, size=(64, model.nu))
+    counter = iter(range(1 << 62))
+
+    def physics_step() -> int:
+        data.ctrl[:] = excitations[next(counter) % len(excitations)]
+        mujoco.mj_step(model, data, nstep=env.substeps)
+        return env.substeps
+
+    env_step = _env_stepper(env, rng)
+    raws, singles = [], []
+    for _ in range(config.rounds):
+        raws.append(_rate(physics_step, config.seconds / 2))
+        singles.append(_rate(env_step, config.seconds / 2))
+    raw, single = statistics.median(raws), statistics.median(singles)
+    _emit("raw_physics_steps_per_s", raw, "steps/s", target=13000, nq=model.nq, nu=model.nu, ntendon=model.ntendon)
+    steps = max(data.timer[mujoco.mjtTimer.mjTIMER_STEP].number, 1)
+    step_total = data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration
+    breakdown = {}
+    for stage in TIMER_STAGES:
+        timer = data.timer[getattr(mujoco.mjtTimer, f"mjTIMER_{stage}")]
+        breakdown[stage.lower()] = {
+            "us_per_step": round(timer.duration / steps * 1e6, 3),
+            "fraction_of_step": round(timer.duration / step_total, 4) if step_total else 0.0,
+        }
+    print(json.dumps({"metric": "physics_timer_breakdown", "value": breakdown}), flush=True)
+    bound = raw / env.substeps
+    _emit("env_steps_per_s_no_vision", single, "steps/s", action_rate_hz=1 / env.control_period_s,
+          raw_bound=round(bound, 1), fraction_of_bound=round(single / bound, 3), target_fraction=0.85)  # fmt: skip
+
+    vision_env = SimUserEnv()
+    renderer = OffscreenRenderer(
+        vision_env.model,
+        CameraView(EYE_CAMERA, 120, 80, EYE_GEOM_GROUPS, rgb=False, depth=True),
+    )
+    vision_env.reset(seed=0)
+
+    def render() -> int:
+        renderer.render(vision_env.model, vision_env.data)
+        return 1
+
+    _emit("eye_depth_frames_per_s", _rate(render, config.seconds), "frames/s", width=120, height=80, target=1000)
+    renderer.close()
+    with_vision = _rate(_env_stepper(vision_env, rng), config.seconds)
+    _emit("env_steps_per_s_depth_vision", with_vision, "steps/s", action_rate_hz=1 / vision_env.control_period_s,
+          target=250)  # fmt: skip
+    vision_env.close()
+
+    vec = BatchVecEnv([lambda: SimUserEnv(vision=False) for _ in range(config.vec_envs)])
+    vec.seed(0)
+    vec.reset()
+    vec_actions = rng.uniform(-1, 1, size=(config.vec_envs, len(MUSCLES))).astype(np.float32)
+
+    def vec_step() -> int:
+        vec.step(vec_actions)
+        return config.vec_envs
+
+    singles, vecs = [], []
+    for _ in range(config.rounds):
+        singles.append(_rate(env_step, config.seconds / 2))
+        vecs.append(_rate(vec_step, config.seconds / 2))
+    ratios = [v / s for v, s in zip(vecs, singles, strict=True)]
+    _emit(
+        "vec_env_steps_per_s_no_vision",
+        statistics.median(vecs),
+        "steps/s",
+        envs=config.vec_envs,
+        cores=cores,
+        one_env_steps_per_s=round(statistics.median(singles), 1),
+        ratio_to_one_env=round(statistics.median(ratios), 3),
+        ratios=[round(r, 3) for r in ratios],
+        target_ratio=1.7,
+    )
+    vec.close()
+    env.close()

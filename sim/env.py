@@ -1,0 +1,216 @@
+"""The simulated user as a Gymnasium environment: body + perception + task + control."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from sim.body import FINGERTIP_SITE, INDEPENDENT_JOINTS, MUSCLES, BodyConfig, joint_name, landmarks
+from sim.control import ControlConfig, add_motor_noise, muscle_excitation, neural_effort
+from sim.perception import (
+    Perception,
+    Proprioception,
+    ProprioceptionConfig,
+    Tactile,
+    Vision,
+    VisionConfig,
+)
+from sim.physics import DataPhysics, Physics
+from sim.scene import BODY_PREFIX, EyeConfig, compile_cached, scene_spec
+from sim.tasks import task_entry
+
+
+def _scene(task_name: str, task_config: Any, body: BodyConfig, eye: EyeConfig) -> mujoco.MjSpec:
+    entry = task_entry(task_name)
+    task = entry.task_class(task_config, landmarks(body))
+    return scene_spec(task.build(), task.prefix, task.focus_point, body, eye)
+
+
+class StatefulInformation:
+    """The task's own observation (targets left, dwell time, ...)."""
+
+    key = "stateful"
+
+    def __init__(self, task):
+        self._task = task
+
+    def space(self) -> spaces.Box:
+        return self._task.stateful_space()
+
+    def reset(self, model: mujoco.MjModel, physics: Physics) -> None:
+        pass
+
+    def observe(self, model: mujoco.MjModel, physics: Physics) -> np.ndarray:
+        return self._task.stateful_observation()
+
+    def close(self) -> None:
+        pass
+
+
+class SimUserEnv(gym.Env):
+    """A muscle-driven arm doing an interactive task.
+
+    Observation: a dict with one entry per perception module — ``proprioception`` (see
+    :class:`sim.perception.Proprioception`), ``vision`` (``(C, 80, 120)`` in [-1, 1]),
+    ``tactile`` (fingertip force, N) and ``stateful`` (the task's information).
+
+    Action: 26 values in [-1, 1], one per muscle in :data:`sim.body.MUSCLES` order, turned into
+    excitations by relative control (eq. 2) unless ``control.mode == "absolute"``.
+
+    Reward: the task's reward terms minus ``control.effort_weight`` times the neural effort
+    (eq. 3). ``info`` carries every term (``reward_<term>``, ``effort``, ``effort_cost``) and
+    the task's events.
+
+    Args:
+        task: registered task name (see :data:`sim.tasks.TASKS`).
+        task_config: the task's config dataclass; defaults to the paper's parameters.
+        vision: ``True`` for the task's default vision, ``False`` for none, or a VisionConfig.
+        proprioception: include proprioception (``True``), or a ProprioceptionConfig.
+        tactile: ``None`` for the task's default, or ``True``/``False``.
+        stateful: include the task's stateful information.
+        control: control mode, effort weight and motor noise.
+        action_rate_hz: policy rate (paper: 20 Hz in training, 100 Hz in evaluation).
+        body: arm build options.
+        eye: eye camera placement.
+        initial_qpos_noise_rad: uniform noise on the five joint angles at reset.
+        initial_activation_max: activations start uniform in [0, this].
+    """
+
+    metadata = {"render_modes": []}  # noqa: RUF012  (gymnasium declares it per instance)
+
+    def __init__(
+        self,
+        task: str = "pointing",
+        task_config: Any = None,
+        *,
+        vision: bool | VisionConfig = True,
+        proprioception: bool | ProprioceptionConfig = True,
+        tactile: bool | None = None,
+        stateful: bool = True,
+        control: ControlConfig = ControlConfig(),
+        action_rate_hz: float = 20.0,
+        body: BodyConfig = BodyConfig(),
+        eye: EyeConfig = EyeConfig(),
+        initial_qpos_noise_rad: float = 0.05,
+        initial_activation_max: float = 0.05,
+    ):
+        entry = task_entry(task)
+        self.task_name = task
+        self.task_config = task_config if task_config is not None else entry.config_class()
+        if not isinstance(self.task_config, entry.config_class):
+            raise TypeError(f"task_config for {task!r} must be a {entry.config_class.__name__}")
+        self.control = control
+        self.body_config = body
+        self.initial_qpos_noise_rad = initial_qpos_noise_rad
+        self.initial_activation_max = initial_activation_max
+
+        self.model = compile_cached(_scene, task, self.task_config, body, eye)
+        timestep = self.model.opt.timestep
+        self.substeps = round(1.0 / (action_rate_hz * timestep))
+        if self.substeps < 1:
+            raise ValueError(f"action_rate_hz {action_rate_hz} is faster than the physics ({1 / timestep:.0f} Hz)")
+        self.control_period_s = self.substeps * timestep
+        self.physics: Physics = DataPhysics(self.model)
+
+        body_landmarks = landmarks(body)
+        self.task = entry.task_class(self.task_config, body_landmarks)
+        self.task.bind(self.model)
+        with_tactile = entry.default_tactile if tactile is None else tactile
+        if not (self.task.needs_contacts or with_tactile):
+            # Nothing in the scene can touch the arm: skip collision detection entirely.
+            self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+
+        self.perceptions: list[Perception] = []
+        if proprioception:
+            config = proprioception if isinstance(proprioception, ProprioceptionConfig) else ProprioceptionConfig()
+            self.perceptions.append(Proprioception(self.model, body_landmarks, config, BODY_PREFIX))
+        vision_config = entry.default_vision if vision is True else (vision or None)
+        if vision_config is not None:
+            if (vision_config.width_px, vision_config.height_px) != (eye.width_px, eye.height_px):
+                raise ValueError("vision and eye image sizes differ; set both to the same width_px and height_px")
+            self.perceptions.append(Vision(self.model, vision_config, self.control_period_s))
+        if with_tactile:
+            self.perceptions.append(Tactile(self.model, BODY_PREFIX))
+        if stateful:
+            self.perceptions.append(StatefulInformation(self.task))
+        if not self.perceptions:
+            raise ValueError("the observation is empty: enable at least one perception module")
+
+        self.observation_space = spaces.Dict({p.key: p.space() for p in self.perceptions})
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(len(MUSCLES),), dtype=np.float32)
+
+        actuators = [self.model.actuator(BODY_PREFIX + name).id for name in MUSCLES]
+        self._ctrl = np.array(actuators)
+        self._act = self.model.actuator_actadr[self._ctrl]
+        self._fingertip = self.model.site(BODY_PREFIX + FINGERTIP_SITE).id
+        self._independent = [self.model.joint(BODY_PREFIX + joint_name(n)) for n in INDEPENDENT_JOINTS]
+        self._couplings = self._joint_couplings()
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.physics.render_data()
+
+    def _joint_couplings(self) -> list[tuple[int, int, np.ndarray]]:
+        """(dependent qpos address, independent qpos address, polynomial) for each joint equality."""
+        m = self.model
+        couplings = []
+        for eq in range(m.neq):
+            if m.eq_type[eq] == mujoco.mjtEq.mjEQ_JOINT and m.eq_obj2id[eq] >= 0:
+                dependent, independent = m.jnt_qposadr[m.eq_obj1id[eq]], m.jnt_qposadr[m.eq_obj2id[eq]]
+                couplings.append((int(dependent), int(independent), m.eq_data[eq, :5].copy()))
+        return couplings
+
+    def _initial_posture(self) -> None:
+        m, state, rng = self.model, self.physics.state, self.np_random
+        for joint in self._independent:
+            address = joint.qposadr[0]
+            noise = rng.uniform(-self.initial_qpos_noise_rad, self.initial_qpos_noise_rad)
+            state.qpos[address] = np.clip(m.qpos0[address] + noise, *m.jnt_range[joint.id])
+        for dependent, independent, poly in self._couplings:
+            x = state.qpos[independent] - m.qpos0[independent]
+            state.qpos[dependent] = m.qpos0[dependent] + np.polynomial.polynomial.polyval(x, poly)
+        state.act[self._act] = rng.uniform(0.0, self.initial_activation_max, size=len(self._act))
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.physics.reset()
+        self._initial_posture()
+        self.task.reset(self.model, self.physics.state, self.np_random)
+        self.physics.forward()
+        for perception in self.perceptions:
+            perception.reset(self.model, self.physics)
+        return self._observe(), {}
+
+    def apply_action(self, action: np.ndarray) -> float:
+        """Write the muscle excitations for ``action``; return the neural effort."""
+        state = self.physics.state
+        excitation = muscle_excitation(np.asarray(action, dtype=np.float64), state.act[self._act], self.control.mode)
+        effort = neural_effort(excitation)
+        state.ctrl[self._ctrl] = add_motor_noise(excitation, self.control.motor_noise_level, self.np_random)
+        return effort
+
+    def finish_step(self, effort: float):
+        """Everything after the physics of one control step: task, reward, observation."""
+        fingertip = self.physics.state.site_xpos[self._fingertip]
+        outcome = self.task.step(self.model, self.physics.state, fingertip, self.control_period_s, self.np_random)
+        effort_cost = self.control.effort_weight * effort
+        reward = sum(outcome.reward_terms.values()) - effort_cost
+        info: dict[str, Any] = {f"reward_{name}": value for name, value in outcome.reward_terms.items()}
+        info.update(effort=effort, effort_cost=effort_cost, **outcome.events)
+        return self._observe(), float(reward), outcome.terminated, False, info
+
+    def step(self, action: np.ndarray):
+        effort = self.apply_action(action)
+        self.physics.step(self.substeps)
+        return self.finish_step(effort)
+
+    def _observe(self) -> dict[str, np.ndarray]:
+        return {p.key: p.observe(self.model, self.physics) for p in self.perceptions}
+
+    def close(self) -> None:
+        for perception in self.perceptions:
+            perception.close()

@@ -1,0 +1,198 @@
+"""Perception modules: each turns the simulation state into one entry of the observation dict.
+
+Every module declares its own observation space. The env composes the modules a task asks for.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+from typing import Protocol
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from sim.body import FINGERTIP_SITE, INDEPENDENT_JOINTS, MUSCLES, BodyLandmarks, joint_name
+from sim.physics import Physics
+from sim.rendering import CameraView, OffscreenRenderer
+
+EYE_CAMERA = "eye"
+CHANNELS = ("r", "g", "b", "depth")
+
+
+class Perception(Protocol):
+    key: str
+    """Name of this module's entry in the observation dict."""
+
+    def space(self) -> spaces.Box: ...
+
+    def reset(self, model: mujoco.MjModel, physics: Physics) -> None: ...
+
+    def observe(self, model: mujoco.MjModel, physics: Physics) -> np.ndarray: ...
+
+    def close(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class ProprioceptionConfig:
+    """Joint angles, velocities and accelerations of the 5 DoF, 26 activations, fingertip position."""
+
+    fingertip_relative_to_shoulder: bool = True
+    """Report the fingertip relative to the shoulder instead of in world coordinates."""
+
+
+class Proprioception:
+    """Layout: 5 angles in [-1, 1] (scaled by joint range), 5 velocities (rad/s), 5 accelerations
+    (rad/s²), 26 activations in [-1, 1], fingertip x, y, z (m)."""
+
+    key = "proprioception"
+    size = 3 * len(INDEPENDENT_JOINTS) + len(MUSCLES) + 3
+
+    def __init__(self, model: mujoco.MjModel, landmarks: BodyLandmarks, config: ProprioceptionConfig, prefix: str):
+        joints = [model.joint(prefix + joint_name(name)) for name in INDEPENDENT_JOINTS]
+        self._qpos = np.array([j.qposadr[0] for j in joints])
+        self._dof = np.array([j.dofadr[0] for j in joints])
+        low, high = model.jnt_range[[j.id for j in joints]].T
+        self._centre, self._half_range = (high + low) / 2, (high - low) / 2
+        actuators = [model.actuator(prefix + name) for name in MUSCLES]
+        self._act = np.array([model.actuator_actadr[a.id] for a in actuators])
+        self._fingertip = model.site(prefix + FINGERTIP_SITE).id
+        self._origin = landmarks.shoulder if config.fingertip_relative_to_shoulder else np.zeros(3)
+
+    def space(self) -> spaces.Box:
+        n = len(INDEPENDENT_JOINTS)
+        low = np.full(self.size, -np.inf, dtype=np.float32)
+        high = np.full(self.size, np.inf, dtype=np.float32)
+        bounded = np.r_[0:n, 3 * n : 3 * n + len(MUSCLES)]
+        low[bounded], high[bounded] = -1.0, 1.0
+        return spaces.Box(low, high, dtype=np.float32)
+
+    def reset(self, model: mujoco.MjModel, physics: Physics) -> None:
+        pass
+
+    def observe(self, model: mujoco.MjModel, physics: Physics) -> np.ndarray:
+        state = physics.state
+        out = np.empty(self.size, dtype=np.float32)
+        n, m = len(self._qpos), len(self._act)
+        angles = (state.qpos[self._qpos] - self._centre) / self._half_range
+        out[:n] = np.minimum(np.maximum(angles, -1.0), 1.0)
+        out[n : 2 * n] = state.qvel[self._dof]
+        out[2 * n : 3 * n] = state.qacc[self._dof]
+        out[3 * n : 3 * n + m] = 2.0 * state.act[self._act] - 1.0
+        out[3 * n + m :] = state.site_xpos[self._fingertip] - self._origin
+        return out
+
+    def close(self) -> None:
+        pass
+
+
+@dataclass(frozen=True)
+class VisionConfig:
+    """The fixed eye camera (paper §4.1)."""
+
+    channels: tuple[str, ...] = ("depth",)
+    """Any subset of ``r``, ``g``, ``b``, ``depth``, in that order in the observation."""
+    width_px: int = 120
+    height_px: int = 80
+    history_s: float | None = None
+    """Also stack the frame from this long ago (e.g. 0.1 s), for perceiving motion."""
+    depth_range_m: float = 2.0
+    """Depths from 0 to this map linearly onto [-1, 1]; farther is clipped."""
+
+    def __post_init__(self) -> None:
+        unknown = set(self.channels) - set(CHANNELS)
+        if unknown or not self.channels or len(set(self.channels)) != len(self.channels):
+            raise ValueError(f"vision channels must be distinct, non-empty and from {CHANNELS}; got {self.channels}")
+        if self.width_px < 1 or self.height_px < 1:
+            raise ValueError("vision width_px and height_px must be positive")
+        if self.history_s is not None and self.history_s <= 0:
+            raise ValueError("vision history_s must be positive or None")
+
+    @property
+    def ordered_channels(self) -> tuple[str, ...]:
+        return tuple(c for c in CHANNELS if c in self.channels)
+
+
+#: Geom groups the eye draws: task and device objects, and the arm's simple shapes.
+EYE_GEOM_GROUPS = (2, 5)
+
+
+class Vision:
+    """Channels-first float32 image ``(C, H, W)`` in [-1, 1]; with a history, the current frame's
+    channels come first and the older frame's follow."""
+
+    key = "vision"
+
+    def __init__(self, model: mujoco.MjModel, config: VisionConfig, control_period_s: float):
+        self.config = config
+        channels = config.ordered_channels
+        self._colour = [CHANNELS.index(c) for c in channels if c != "depth"]
+        self._wants_depth = "depth" in channels
+        view = CameraView(
+            camera=EYE_CAMERA,
+            width_px=config.width_px,
+            height_px=config.height_px,
+            geom_groups=EYE_GEOM_GROUPS,
+            rgb=bool(self._colour),
+            depth=self._wants_depth,
+        )
+        self._renderer = OffscreenRenderer(model, view)
+        self._lag_steps = 0 if config.history_s is None else max(1, round(config.history_s / control_period_s))
+        self._frames: deque[np.ndarray] = deque(maxlen=self._lag_steps + 1)
+        self._stack = 2 if self._lag_steps else 1
+
+    def space(self) -> spaces.Box:
+        c = self.config
+        shape = (len(c.channels) * self._stack, c.height_px, c.width_px)
+        return spaces.Box(-1.0, 1.0, shape=shape, dtype=np.float32)
+
+    def _frame(self, model: mujoco.MjModel, physics: Physics) -> np.ndarray:
+        rgb, depth = self._renderer.render(model, physics.render_data())
+        planes: list[np.ndarray] = []
+        if rgb is not None:
+            planes.extend(rgb[:, :, i].astype(np.float32) / 127.5 - 1.0 for i in self._colour)
+        if depth is not None:
+            planes.append(np.clip(depth / self.config.depth_range_m, 0.0, 1.0) * 2.0 - 1.0)
+        return np.stack(planes).astype(np.float32)
+
+    def reset(self, model: mujoco.MjModel, physics: Physics) -> None:
+        self._frames.clear()
+
+    def observe(self, model: mujoco.MjModel, physics: Physics) -> np.ndarray:
+        frame = self._frame(model, physics)
+        if not self._frames:
+            self._frames.extend([frame] * (self._lag_steps + 1))
+        else:
+            self._frames.append(frame)
+        if self._lag_steps:
+            return np.concatenate([frame, self._frames[0]])
+        return frame
+
+    def close(self) -> None:
+        self._renderer.close()
+
+
+@dataclass(frozen=True)
+class TactileConfig:
+    """Fingertip touch: the normal force of contacts within the fingertip zone (N)."""
+
+
+class Tactile:
+    key = "tactile"
+
+    def __init__(self, model: mujoco.MjModel, prefix: str):
+        sensor = model.sensor(prefix + "fingertip_touch")
+        self._address = int(sensor.adr[0])
+
+    def space(self) -> spaces.Box:
+        return spaces.Box(0.0, np.inf, shape=(1,), dtype=np.float32)
+
+    def reset(self, model: mujoco.MjModel, physics: Physics) -> None:
+        pass
+
+    def observe(self, model: mujoco.MjModel, physics: Physics) -> np.ndarray:
+        return np.array([max(physics.state.sensordata[self._address], 0.0)], dtype=np.float32)
+
+    def close(self) -> None:
+        pass

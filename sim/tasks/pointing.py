@@ -1,0 +1,207 @@
+"""Mid-air pointing (paper §4.2): hold the fingertip inside spherical targets on a plane.
+
+Reward, eq. (4), with d the distance from the fingertip to the target's surface::
+
+    r = hit_bonus                                   when the dwell time is reached (a hit)
+        0                                           while the fingertip is inside the target
+        (exp(-distance_scale * d) - 1) / distance_scale   otherwise
+
+The environment subtracts the effort cost. Stateful information: targets left in the episode
+and time spent inside the current target, both scaled to [-1, 1].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from sim.body import BodyLandmarks
+from sim.physics import SimState
+from sim.tasks.base import TaskStep
+
+TARGET_GEOM_GROUP = 2
+"""Geom group of task objects; the eye camera draws it."""
+
+
+@dataclass(frozen=True)
+class PointingConfig:
+    """Pointing task parameters; defaults are the paper's (§4.2)."""
+
+    variant: Literal["random", "iso"] = "random"
+    """``random``: targets anywhere on the plane; ``iso``: ISO 9241-9 circle, for evaluation."""
+    plane_offset_forward_m: float = 0.55
+    """Distance of the target plane's centre in front of the shoulder."""
+    plane_offset_right_m: float = 0.10
+    """Distance of the target plane's centre to the right of the shoulder."""
+    plane_width_m: float = 0.60
+    plane_height_m: float = 0.60
+    target_radius_min_m: float = 0.05
+    target_radius_max_m: float = 0.15
+    dwell_time_s: float = 0.5
+    """Time the fingertip must stay inside a target to hit it."""
+    trial_timeout_s: float = 4.0
+    """A new target appears after this long without a hit."""
+    min_target_distance_m: float = 0.30
+    """Rejection sampling keeps consecutive targets at least this far apart..."""
+    max_sampling_tries: int = 10
+    """...but gives up after this many tries."""
+    targets_per_episode: int = 14
+    hit_bonus: float = 8.0
+    distance_scale: float = 10.0
+    """Steepness of the shaped reward outside the target (the 10 in eq. 4)."""
+    iso_target_count: int = 13
+    """Targets on the ISO circle, visited in the order 0, k, 2k, ... with k = ceil(n / 2)."""
+    iso_target_radius_m: float = 0.05
+    iso_circle_radius_m: float = 0.15
+    """Radius of the ISO circle, centred on the target plane."""
+
+    def __post_init__(self) -> None:
+        if self.variant not in ("random", "iso"):
+            raise ValueError(f"unknown pointing variant {self.variant!r}; valid: 'random', 'iso'")
+        if not 0 < self.target_radius_min_m <= self.target_radius_max_m:
+            raise ValueError("need 0 < target_radius_min_m <= target_radius_max_m")
+        if self.targets_per_episode < 1 or self.max_sampling_tries < 1 or self.iso_target_count < 2:
+            raise ValueError("targets_per_episode and max_sampling_tries must be >= 1, iso_target_count >= 2")
+        if self.dwell_time_s <= 0 or self.trial_timeout_s <= 0:
+            raise ValueError("dwell_time_s and trial_timeout_s must be positive")
+
+
+def shaped_reward(distance_to_surface_m: float, distance_scale: float) -> float:
+    """The 'otherwise' branch of eq. (4): negative, approaching 0 at the target's surface."""
+    return (math.exp(-distance_to_surface_m * distance_scale) - 1.0) / distance_scale
+
+
+def iso_order(count: int) -> list[int]:
+    """Circle indices in ISO 9241-9 order: each target lies across the circle from the last."""
+    step = math.ceil(count / 2)
+    return [(i * step) % count for i in range(count)]
+
+
+class PointingTask:
+    prefix = "pointing/"
+    needs_contacts = False
+
+    def __init__(self, config: PointingConfig, landmarks: BodyLandmarks):
+        self.config = config
+        # The body faces +x with +y to its left, so "right" is -y.
+        offset = np.array([config.plane_offset_forward_m, -config.plane_offset_right_m, 0.0])
+        self._plane_centre = landmarks.shoulder + offset
+        self.target_position = self._plane_centre.copy()
+        self.target_radius_m = config.target_radius_max_m
+        self._mocap_id = -1
+        self._iso_start = 0
+        self._geom_id = -1
+        self._targets_done = 0
+        self._inside_s = 0.0
+        self._trial_s = 0.0
+
+    # -- scene --------------------------------------------------------------------------------
+    @property
+    def focus_point(self) -> np.ndarray:
+        """Where the eye looks: the centre of the target plane."""
+        return self._plane_centre
+
+    def build(self) -> mujoco.MjSpec:
+        c = self.config
+        spec = mujoco.MjSpec()
+        target = spec.worldbody.add_body(name="target", mocap=True, pos=self._plane_centre)
+        target.add_geom(
+            name="target",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[c.target_radius_max_m, 0, 0],
+            rgba=[0.1, 0.8, 0.1, 1.0],
+            group=TARGET_GEOM_GROUP,
+            contype=0,
+            conaffinity=0,
+        )
+        return spec
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        body_id = model.body(self.prefix + "target").id
+        self._mocap_id = int(model.body_mocapid[body_id])
+        self._geom_id = model.geom(self.prefix + "target").id
+
+    # -- episode ------------------------------------------------------------------------------
+    def reset(self, model: mujoco.MjModel, state: SimState, rng: np.random.Generator) -> None:
+        self._targets_done = 0
+        self._iso_start = int(rng.integers(self.config.iso_target_count))
+        self._spawn(model, state, rng, previous=None)
+
+    def _spawn(
+        self, model: mujoco.MjModel, state: SimState, rng: np.random.Generator, previous: np.ndarray | None
+    ) -> None:
+        c = self.config
+        if c.variant == "iso":
+            order = iso_order(c.iso_target_count)
+            index = order[(self._targets_done + self._iso_start) % c.iso_target_count]
+            angle = 2 * math.pi * index / c.iso_target_count
+            offset = c.iso_circle_radius_m * np.array([0.0, math.cos(angle), math.sin(angle)])
+            position, radius = self._plane_centre + offset, c.iso_target_radius_m
+        else:
+            position = self._sample_position(rng)
+            for _ in range(c.max_sampling_tries - 1):
+                if previous is None or np.linalg.norm(position - previous) >= c.min_target_distance_m:
+                    break
+                position = self._sample_position(rng)
+            radius = float(rng.uniform(c.target_radius_min_m, c.target_radius_max_m))
+        self.target_position = position
+        self.target_radius_m = radius
+        state.mocap_pos[self._mocap_id] = position
+        model.geom_size[self._geom_id, 0] = radius
+        self._inside_s = 0.0
+        self._trial_s = 0.0
+
+    def _sample_position(self, rng: np.random.Generator) -> np.ndarray:
+        c = self.config
+        lateral = rng.uniform(-c.plane_width_m / 2, c.plane_width_m / 2)
+        vertical = rng.uniform(-c.plane_height_m / 2, c.plane_height_m / 2)
+        return self._plane_centre + np.array([0.0, lateral, vertical])
+
+    def step(
+        self, model: mujoco.MjModel, state: SimState, fingertip: np.ndarray, dt_s: float, rng: np.random.Generator
+    ) -> TaskStep:
+        c = self.config
+        offset = fingertip - self.target_position
+        distance = math.sqrt(float(offset @ offset)) - self.target_radius_m
+        inside = distance <= 0.0
+        self._inside_s = self._inside_s + dt_s if inside else 0.0
+        self._trial_s += dt_s
+        hit = self._inside_s >= c.dwell_time_s - 1e-9
+        timeout = not hit and self._trial_s >= c.trial_timeout_s - 1e-9
+        if hit:
+            reward = c.hit_bonus
+        elif inside:
+            reward = 0.0
+        else:
+            reward = shaped_reward(distance, c.distance_scale)
+        events: dict[str, bool | int | float] = {
+            "target_index": self._targets_done,
+            "distance_to_target_m": max(distance, 0.0),
+            "inside_target": inside,
+            "hit": hit,
+            "timeout": timeout,
+            "new_target": False,
+        }
+        terminated = False
+        if hit or timeout:
+            self._targets_done += 1
+            terminated = self._targets_done >= c.targets_per_episode
+            if not terminated:
+                self._spawn(model, state, rng, previous=self.target_position)
+                events["new_target"] = True
+        return TaskStep(reward_terms={"pointing": reward}, events=events, terminated=terminated)
+
+    # -- stateful information -----------------------------------------------------------------
+    def stateful_space(self) -> spaces.Box:
+        return spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+
+    def stateful_observation(self) -> np.ndarray:
+        c = self.config
+        targets_left = (c.targets_per_episode - self._targets_done) / c.targets_per_episode
+        dwell = min(self._inside_s / c.dwell_time_s, 1.0)
+        return np.array([2 * targets_left - 1, 2 * dwell - 1], dtype=np.float32)

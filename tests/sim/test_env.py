@@ -1,0 +1,150 @@
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gymnasium_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import sim  # noqa: F401  (registers the environments)
+from sim.body import MUSCLES
+from sim.control import ControlConfig
+from sim.env import SimUserEnv
+from sim.perception import VisionConfig
+
+
+def rollout(env, seed, steps=60):
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(123)
+    trajectory = [obs]
+    for _ in range(steps):
+        obs, *_ = env.step(rng.uniform(-1, 1, 26).astype(np.float32))
+        trajectory.append(obs)
+    return trajectory
+
+
+def test_make_gives_the_papers_observation_and_action_layout():
+    env = gymnasium.make("sim/Pointing-v0")
+    assert set(env.observation_space.spaces) == {"proprioception", "vision", "stateful"}
+    assert env.observation_space["vision"].shape == (1, 80, 120)
+    assert env.observation_space["proprioception"].shape == (44,)
+    assert env.observation_space["stateful"].shape == (2,)
+    assert env.action_space.shape == (26,)
+    assert env.action_space.low.min() == -1 and env.action_space.high.max() == 1
+    unwrapped = env.unwrapped
+    assert unwrapped.model.opt.timestep == 0.002 and unwrapped.substeps == 25
+    assert unwrapped.data.qpos.shape == (unwrapped.model.nq,)
+    env.close()
+    blind = gymnasium.make("sim/Pointing-v0", vision=False)
+    assert set(blind.observation_space.spaces) == {"proprioception", "stateful"}
+    assert gymnasium.make("sim/Pointing-v0", vision=False, action_rate_hz=100).unwrapped.substeps == 5
+
+
+@pytest.mark.parametrize("vision", [True, False])
+def test_passes_gymnasium_and_sb3_env_checkers(vision):
+    env = SimUserEnv(vision=vision)
+    gymnasium_check_env(env, skip_render_check=True)
+    sb3_check_env(SimUserEnv(vision=vision), warn=False)
+
+
+def test_same_seed_same_trajectory_other_seed_other_trajectory():
+    first, second = rollout(SimUserEnv(), seed=5), rollout(SimUserEnv(), seed=5)
+    for a, b in zip(first, second, strict=True):
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key])
+    other = rollout(SimUserEnv(), seed=6)
+    assert not np.array_equal(first[-1]["proprioception"], other[-1]["proprioception"])
+
+
+def test_reward_is_the_task_terms_minus_the_effort_cost():
+    env = SimUserEnv(vision=False, control=ControlConfig(effort_weight=0.01))
+    env.reset(seed=0)
+    action = np.full(26, 0.5, dtype=np.float32)
+    excitation = np.clip(env.data.act[env._act] + 0.5, 0, 1)
+    _, reward, _, _, info = env.step(action)
+    assert info["effort"] == pytest.approx(float(excitation @ excitation))
+    assert info["effort_cost"] == pytest.approx(0.01 * info["effort"])
+    assert reward == pytest.approx(info["reward_pointing"] - info["effort_cost"])
+    for event in ("hit", "inside_target", "new_target", "timeout"):
+        assert event in info
+    np.testing.assert_allclose(env.data.ctrl, excitation)
+
+
+def test_zero_effort_option_costs_nothing():
+    env = SimUserEnv(vision=False, control=ControlConfig(effort_weight=0.0))
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(np.ones(26, dtype=np.float32))
+    assert info["effort"] > 0 and info["effort_cost"] == 0.0
+    assert reward == info["reward_pointing"]
+
+
+def test_muscles_move_the_arm():
+    env = SimUserEnv(vision=False)
+    env.reset(seed=0)
+    start = env.data.site_xpos[env._fingertip].copy()
+    flexors = [MUSCLES.index(name) for name in ("BIClong", "BICshort", "BRA", "BRD")]
+    action = np.full(26, -1.0, dtype=np.float32)
+    action[flexors] = 1.0
+    for _ in range(20):
+        env.step(action)
+    # Elbow flexors alone lift the hand towards the shoulder.
+    assert env.data.site_xpos[env._fingertip][2] - start[2] > 0.15
+
+
+def test_proprioception_is_normalised_where_bounded():
+    env = SimUserEnv(vision=False)
+    obs = rollout(env, seed=0, steps=40)
+    for o in obs:
+        p = o["proprioception"]
+        assert np.all(np.abs(p[:5]) <= 1) and np.all(np.abs(p[15:41]) <= 1)
+
+
+def test_eye_sees_the_target_and_its_depth():
+    env = SimUserEnv(vision=VisionConfig(channels=("r", "g", "b", "depth")))
+    env.reset(seed=0)
+    task, state = env.task, env.physics.state
+    # Put the target where the eye looks (image centre) and refresh the scene.
+    state.mocap_pos[task._mocap_id] = task.focus_point
+    env.physics.forward()
+    image = env._observe()["vision"]
+    eye = env.data.cam("eye").xpos
+    distance, radius = np.linalg.norm(task.focus_point - eye), task.target_radius_m
+    depth_m = (image[3, 40, 60] + 1) / 2 * 2.0
+    # The eye draws spheres with 4 stacks, so the surface it sees is at most r(1 - cos 45°) inside.
+    assert distance - radius - 0.003 <= depth_m <= distance - radius * np.cos(np.pi / 4)
+    green, red = image[1, 40, 60], image[0, 40, 60]
+    assert green > red + 0.5  # the target is green
+    # Moving the target away changes the image; the centre now sees the far background.
+    state.mocap_pos[task._mocap_id] = task.focus_point + np.array([0.0, 0.3, 0.3])
+    env.physics.forward()
+    moved = env._observe()["vision"]
+    assert moved[3, 40, 60] == pytest.approx(1.0)
+    assert np.abs(moved - image).max() > 1.0
+
+
+def test_vision_history_stacks_the_older_frame():
+    env = SimUserEnv(vision=VisionConfig(channels=("depth",), history_s=0.1))
+    assert env.observation_space["vision"].shape == (2, 80, 120)
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(obs["vision"][0], obs["vision"][1])
+    frames = [obs["vision"][0]]
+    for _ in range(4):
+        obs, *_ = env.step(np.ones(26, dtype=np.float32))
+        frames.append(obs["vision"][0])
+        # 0.1 s at 20 Hz is two steps back.
+        np.testing.assert_array_equal(obs["vision"][1], frames[max(len(frames) - 3, 0)])
+
+
+def test_tactile_reports_a_non_negative_force():
+    env = SimUserEnv(vision=False, tactile=True)
+    assert env.observation_space["tactile"].shape == (1,)
+    obs, _ = env.reset(seed=0)
+    assert obs["tactile"][0] == 0.0
+
+
+def test_unknown_task_lists_the_valid_ones():
+    with pytest.raises(ValueError, match="valid tasks: pointing"):
+        SimUserEnv(task="typing")
+
+
+def test_bad_vision_channels_are_rejected():
+    with pytest.raises(ValueError, match="channels"):
+        VisionConfig(channels=("depth", "infrared"))

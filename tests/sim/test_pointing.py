@@ -1,0 +1,163 @@
+import math
+
+import numpy as np
+import pytest
+
+from sim.body import landmarks
+from sim.env import SimUserEnv
+from sim.tasks.pointing import PointingConfig, PointingTask, iso_order, shaped_reward
+
+DT = 0.05
+
+
+@pytest.fixture
+def env():
+    env = SimUserEnv(vision=False)
+    env.reset(seed=1)
+    yield env
+    env.close()
+
+
+def step(env, fingertip):
+    return env.task.step(env.model, env.physics.state, np.asarray(fingertip, dtype=float), DT, env.np_random)
+
+
+def outside_by(env, distance_m):
+    """A fingertip position ``distance_m`` outside the current target's surface."""
+    task = env.task
+    return task.target_position + np.array([0.0, 0.0, task.target_radius_m + distance_m])
+
+
+def test_shaped_reward_matches_eq_4_at_hand_computed_distances():
+    assert shaped_reward(0.0, 10) == 0.0
+    assert shaped_reward(0.1, 10) == pytest.approx((math.exp(-1) - 1) / 10)  # -0.0632
+    assert shaped_reward(0.3, 10) == pytest.approx(-0.09502129, abs=1e-8)
+    assert shaped_reward(5.0, 10) == pytest.approx(-0.1, abs=1e-6)
+
+
+def test_reward_outside_inside_and_on_a_hit(env):
+    outcome = step(env, outside_by(env, 0.2))
+    assert outcome.reward_terms["pointing"] == pytest.approx((math.exp(-2) - 1) / 10)
+    assert not outcome.events["inside_target"]
+    # 0.5 s dwell at 20 Hz: nine steps inside pay 0, the tenth is the hit and pays 8.
+    centre = env.task.target_position.copy()
+    for _ in range(9):
+        outcome = step(env, centre)
+        assert outcome.events["inside_target"] and not outcome.events["hit"]
+        assert outcome.reward_terms["pointing"] == 0.0
+    outcome = step(env, centre)
+    assert outcome.events["hit"] and outcome.events["new_target"]
+    assert outcome.reward_terms["pointing"] == 8.0
+    assert not np.allclose(env.task.target_position, centre)
+
+
+def test_leaving_the_target_restarts_the_dwell(env):
+    centre = env.task.target_position.copy()
+    for _ in range(8):
+        step(env, centre)
+    step(env, outside_by(env, 0.01))
+    for _ in range(9):
+        assert not step(env, centre).events["hit"]
+    assert step(env, centre).events["hit"]
+
+
+def test_timeout_after_four_seconds_without_a_hit(env):
+    far = outside_by(env, 0.5)
+    first_target = env.task.target_position.copy()
+    for _ in range(79):
+        outcome = step(env, far)
+        assert not outcome.events["timeout"]
+    outcome = step(env, far)  # 80 steps x 50 ms = 4 s
+    assert outcome.events["timeout"] and outcome.events["new_target"] and not outcome.events["hit"]
+    assert not np.allclose(env.task.target_position, first_target)
+
+
+def test_episode_ends_after_14_targets(env):
+    finished = 0
+    while True:
+        for _ in range(10):
+            outcome = step(env, env.task.target_position.copy())
+        finished += 1
+        assert outcome.events["hit"]
+        if outcome.terminated:
+            break
+        assert finished < 14
+    assert finished == 14
+    assert env.task.stateful_observation()[0] == pytest.approx(-1.0)  # no targets left
+
+
+def test_targets_lie_in_the_plane_and_keep_their_distance():
+    task = PointingTask(PointingConfig(), landmarks())
+    env = SimUserEnv(vision=False)
+    rng = np.random.default_rng(0)
+    shoulder = landmarks().shoulder
+    centre = shoulder + np.array([0.55, -0.10, 0.0])
+    previous, close = None, 0
+    for _ in range(2000):
+        task._spawn(env.model, env.physics.state, rng, previous)
+        position = task.target_position
+        assert position[0] == pytest.approx(centre[0])
+        assert abs(position[1] - centre[1]) <= 0.3 and abs(position[2] - centre[2]) <= 0.3
+        assert 0.05 <= task.target_radius_m <= 0.15
+        if previous is not None and np.linalg.norm(position - previous) < 0.3:
+            close += 1
+        previous = position.copy()
+    # Ten tries fail only rarely (the paper's "in rare cases").
+    assert close < 20
+
+
+class CountingRng:
+    def __init__(self):
+        self.rng = np.random.default_rng(0)
+        self.position_draws = 0
+
+    def uniform(self, low, high, size=None):
+        self.position_draws += 1
+        return self.rng.uniform(low, high, size)
+
+    def integers(self, high):
+        return 0
+
+
+def test_rejection_sampling_gives_up_after_max_tries():
+    config = PointingConfig(min_target_distance_m=10.0)  # impossible to satisfy
+    task = PointingTask(config, landmarks())
+    env = SimUserEnv(vision=False)
+    rng = CountingRng()
+    task._spawn(env.model, env.physics.state, rng, previous=np.zeros(3))
+    # Each try draws lateral and vertical coordinates; then one draw for the radius.
+    assert rng.position_draws == 2 * config.max_sampling_tries + 1
+
+
+def test_stateful_information_counts_targets_and_dwell(env):
+    np.testing.assert_allclose(env.task.stateful_observation(), [1.0, -1.0])
+    centre = env.task.target_position.copy()
+    for _ in range(5):
+        step(env, centre)
+    np.testing.assert_allclose(env.task.stateful_observation(), [1.0, 0.0], atol=1e-6)
+
+
+def test_iso_variant_visits_13_targets_across_the_circle():
+    assert iso_order(13) == [0, 7, 1, 8, 2, 9, 3, 10, 4, 11, 5, 12, 6]
+    env = SimUserEnv(task_config=PointingConfig(variant="iso"), vision=False)
+    env.reset(seed=0)
+    positions = []
+    for _ in range(13):
+        positions.append(env.task.target_position.copy())
+        assert env.task.target_radius_m == 0.05
+        for _ in range(10):
+            step(env, env.task.target_position.copy())
+    positions = np.array(positions)
+    centre = landmarks().shoulder + np.array([0.55, -0.10, 0.0])
+    np.testing.assert_allclose(np.linalg.norm(positions - centre, axis=1), 0.15, atol=1e-9)
+    assert len({tuple(p.round(6)) for p in positions}) == 13
+    # Consecutive targets lie nearly opposite each other on the circle.
+    jumps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
+    assert jumps.min() > 0.29
+
+
+def test_config_rejects_nonsense():
+    with pytest.raises(ValueError, match="variant"):
+        PointingConfig(variant="grid")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="target_radius"):
+        PointingConfig(target_radius_min_m=0.2, target_radius_max_m=0.1)
