@@ -1,12 +1,9 @@
 """simuser's simulated user: a muscle-driven arm with perception, doing interactive tasks in MuJoCo.
 
-Importing ``sim`` registers one Gymnasium environment per task (``sim/Pointing-v0``, ...).
+Importing ``sim`` registers one Gymnasium environment per task (``sim/Pointing-v0``, ...); MuJoCo
+itself loads only when an environment is made.
 """
 
-import gymnasium
+from sim.registration import register_envs
 
-from sim.tasks import TASKS
-
-for _name, _entry in TASKS.items():
-    if _entry.env_id not in gymnasium.registry:
-        gymnasium.register(id=_entry.env_id, entry_point="sim.env:SimUserEnv", kwargs={"task": _name})
+register_envs()

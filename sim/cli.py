@@ -4,28 +4,74 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from sim.rendering import RenderingUnavailable
+
+
+def _format_duration(seconds: float) -> str:
+    if seconds == float("inf"):
+        return "?"
+    minutes, secs = divmod(int(seconds), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours:d}:{minutes:02d}:{secs:02d}"
+
+
+def _progress_bar(progress) -> None:
+    width = 30
+    fraction = min(progress.steps_done / progress.total_steps, 1.0)
+    filled = int(fraction * width)
+    success = progress.metrics.get("success_rate")
+    success_text = f" success {success:.1%}" if success is not None else ""
+    line = (
+        f"\r[{'#' * filled}{'.' * (width - filled)}] {progress.steps_done:,}/{progress.total_steps:,} steps "
+        f"{progress.steps_per_s:,.0f} steps/s ETA {_format_duration(progress.eta_s)}{success_text}"
+    )
+    print(line, end="", file=sys.stderr, flush=True)
+
+
+def _train(args: argparse.Namespace) -> None:
+    from sim.config import load_config
+    from sim.training import train
+
+    config = load_config(Path(args.config))
+    result = train(config, Path(args.out), resume=args.resume, hooks=[_progress_bar])
+    print(file=sys.stderr)
+    print(f"trained {result.steps_done:,} steps in {_format_duration(result.wall_time_s)}; policy: {result.policy}")
+
+
+def _bench(args: argparse.Namespace) -> None:
+    from sim.bench import BenchConfig, run
+
+    run(BenchConfig(seconds=args.seconds, vec_envs=args.envs))
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="simuser", description="simuser: simulated users for interface evaluation")
     commands = parser.add_subparsers(dest="command", required=True)
+
     bench = commands.add_parser("bench", help="measure simulation, rendering and env throughput (JSON lines)")
     bench.add_argument("--seconds", type=float, default=3.0, help="measuring time per figure (default 3)")
     bench.add_argument("--envs", type=int, default=16, help="simulations in the vectorised env (default 16)")
+    bench.set_defaults(run=_bench)
+
+    train = commands.add_parser("train", help="train a simulated user with PPO from a TOML config")
+    train.add_argument("config", help="run config (TOML); see configs/")
+    train.add_argument("--out", required=True, help="run folder for config, checkpoints, metrics and policy")
+    train.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    train.set_defaults(run=_train)
+
     args = parser.parse_args(argv)
-
+    if args.command == "bench" and (args.seconds <= 0 or args.envs < 1):
+        parser.error("--seconds must be positive and --envs at least 1")
     try:
-        if args.command == "bench":
-            from sim.bench import BenchConfig, run
-
-            if args.seconds <= 0 or args.envs < 1:
-                parser.error("--seconds must be positive and --envs at least 1")
-            run(BenchConfig(seconds=args.seconds, vec_envs=args.envs))
-    except (RenderingUnavailable, ValueError) as error:
+        args.run(args)
+    except (RenderingUnavailable, ValueError, FileNotFoundError) as error:
         print(f"simuser: error: {error}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("\nsimuser: interrupted", file=sys.stderr)
+        return 130
     return 0
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import gymnasium as gym
@@ -16,6 +17,7 @@ from sim.perception import (
     Proprioception,
     ProprioceptionConfig,
     Tactile,
+    TargetPerception,
     Vision,
     VisionConfig,
 )
@@ -71,6 +73,8 @@ class SimUserEnv(gym.Env):
         vision: ``True`` for the task's default vision, ``False`` for none, or a VisionConfig.
         proprioception: include proprioception (``True``), or a ProprioceptionConfig.
         tactile: ``None`` for the task's default, or ``True``/``False``.
+        target: observe the target's position relative to the eye and its radius directly
+            (``target`` entry) — the fast-learning stand-in for seeing it.
         stateful: include the task's stateful information.
         control: control mode, effort weight and motor noise.
         action_rate_hz: policy rate (paper: 20 Hz in training, 100 Hz in evaluation).
@@ -90,6 +94,7 @@ class SimUserEnv(gym.Env):
         vision: bool | VisionConfig = True,
         proprioception: bool | ProprioceptionConfig = True,
         tactile: bool | None = None,
+        target: bool = False,
         stateful: bool = True,
         control: ControlConfig = ControlConfig(),
         action_rate_hz: float = 20.0,
@@ -135,6 +140,8 @@ class SimUserEnv(gym.Env):
             self.perceptions.append(Vision(self.model, vision_config, self.control_period_s))
         if with_tactile:
             self.perceptions.append(Tactile(self.model, BODY_PREFIX))
+        if target:
+            self.perceptions.append(TargetPerception(self.model, self.task))
         if stateful:
             self.perceptions.append(StatefulInformation(self.task))
         if not self.perceptions:
@@ -207,6 +214,11 @@ class SimUserEnv(gym.Env):
         effort = self.apply_action(action)
         self.physics.step(self.substeps)
         return self.finish_step(effort)
+
+    def update_task_config(self, **changes: Any) -> None:
+        """Change task parameters between episodes (used by training curricula)."""
+        self.task_config = dataclasses.replace(self.task_config, **changes)
+        self.task.config = self.task_config
 
     def _observe(self) -> dict[str, np.ndarray]:
         return {p.key: p.observe(self.model, self.physics) for p in self.perceptions}

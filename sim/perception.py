@@ -196,3 +196,33 @@ class Tactile:
 
     def close(self) -> None:
         pass
+
+
+class TargetPerception:
+    """The current target as the eye would judge it: centre relative to the eye (m, world axes)
+    and radius (m). A stand-in for vision that learns much faster."""
+
+    key = "target"
+
+    def __init__(self, model: mujoco.MjModel, task: object):
+        if not hasattr(task, "target_position") or not hasattr(task, "target_radius_m"):
+            raise ValueError(f"{type(task).__name__} has no target to perceive; drop the target perception")
+        self._task = task
+        # The eye hangs from the world body, so its local position is its world position.
+        self._eye = model.cam_pos[model.camera(EYE_CAMERA).id].copy()
+
+    def space(self) -> spaces.Box:
+        return spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
+
+    def reset(self, model: mujoco.MjModel, physics: Physics) -> None:
+        pass
+
+    def observe(self, model: mujoco.MjModel, physics: Physics) -> np.ndarray:
+        task = self._task
+        out = np.empty(4, dtype=np.float32)
+        out[:3] = task.target_position - self._eye
+        out[3] = task.target_radius_m
+        return out
+
+    def close(self) -> None:
+        pass

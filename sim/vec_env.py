@@ -9,7 +9,7 @@ GIL released, on every core. Results are bit-identical to stepping the environme
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, cast
 
 import mujoco
 import mujoco.batch
@@ -25,15 +25,6 @@ from sim.physics import STATE_FIELDS, SimState
 class _Row:
     """One simulation's views into the batch's bound arrays; writes go straight to its state."""
 
-    qpos: np.ndarray
-    qvel: np.ndarray
-    qacc: np.ndarray
-    act: np.ndarray
-    ctrl: np.ndarray
-    site_xpos: np.ndarray
-    sensordata: np.ndarray
-    mocap_pos: np.ndarray
-
     def __init__(self, bound: dict[str, np.ndarray], index: int):
         for field, array in bound.items():
             setattr(self, field, array[index])
@@ -47,7 +38,7 @@ class BatchRowPhysics:
         self._ids = np.array([index])
         self._index = index
         self._bound = bound
-        self.state: SimState = _Row(bound, index)
+        self.state = cast(SimState, _Row(bound, index))
         self._render_data = mujoco.MjData(model)
 
     def reset(self) -> None:

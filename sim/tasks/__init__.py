@@ -16,8 +16,6 @@ class TaskEntry:
     default_vision: VisionConfig | None
     """Vision the paper gives this task; ``None`` for none."""
     default_tactile: bool
-    env_id: str
-    """Gymnasium id under which the task is registered."""
 
 
 TASKS: dict[str, TaskEntry] = {
@@ -26,7 +24,6 @@ TASKS: dict[str, TaskEntry] = {
         task_class=PointingTask,
         default_vision=VisionConfig(channels=("depth",)),
         default_tactile=False,
-        env_id="sim/Pointing-v0",
     ),
 }
 

@@ -148,3 +148,15 @@ def test_unknown_task_lists_the_valid_ones():
 def test_bad_vision_channels_are_rejected():
     with pytest.raises(ValueError, match="channels"):
         VisionConfig(channels=("depth", "infrared"))
+
+
+def test_every_task_is_registered_and_import_sim_stays_light():
+    import subprocess
+    import sys
+
+    from sim.registration import ENV_IDS
+    from sim.tasks import TASKS
+
+    assert set(ENV_IDS) == set(TASKS)
+    code = "import sys, sim; print('mujoco' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"

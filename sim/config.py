@@ -1,0 +1,268 @@
+"""Typed run configuration, read from and written to TOML.
+
+A run config names the task and its parameters, the perception set, control and effort, the
+PPO hyperparameters, the training budget and an optional curriculum. Unknown keys and values of
+the wrong type are rejected with the key's full name and the valid choices.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from sim.control import ControlConfig
+from sim.perception import VisionConfig
+from sim.tasks import task_entry
+
+
+class ConfigError(ValueError):
+    """A config file or value that cannot be used; the message says which key and why."""
+
+
+@dataclass(frozen=True)
+class PerceptionSettings:
+    """Which perception modules the user has."""
+
+    proprioception: bool = True
+    vision: VisionConfig | None = None
+    """A ``[perception.vision]`` table enables the eye camera."""
+    tactile: bool = False
+    target: bool = True
+    """Observe the target's position directly instead of seeing it."""
+    stateful: bool = True
+
+
+@dataclass(frozen=True)
+class PPOSettings:
+    """stable-baselines3 PPO hyperparameters and the policy network."""
+
+    n_envs: int = 16
+    n_steps: int = 128
+    """Steps per environment per rollout."""
+    batch_size: int = 512
+    n_epochs: int = 5
+    learning_rate: float = 3e-4
+    learning_rate_final: float = 3e-5
+    """The learning rate decays linearly from ``learning_rate`` to this over the training."""
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    target_kl: float | None = None
+    log_std_init: float = -1.0
+    """Initial log standard deviation of the Gaussian actions (SB3's default is 0)."""
+    net_arch: tuple[int, ...] = (256, 256)
+    """Hidden layers (LeakyReLU) after the encoders, for policy and value alike."""
+    vector_features: int = 128
+    """Width of the MLP encoder of the vector observations."""
+    cnn_features: int = 128
+    """Width of the CNN encoder's output for vision."""
+
+
+@dataclass(frozen=True)
+class TrainingSettings:
+    total_steps: int = 3_000_000
+    seed: int = 0
+    checkpoint_every_steps: int = 200_000
+    normalize_observations: bool = True
+    normalize_rewards: bool = True
+    tensorboard: bool = False
+
+
+@dataclass(frozen=True)
+class CurriculumPoint:
+    """Task parameters at a training step; numeric values are interpolated between points."""
+
+    step: int
+    task_params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    task: str = "pointing"
+    task_params: dict[str, Any] = field(default_factory=dict)
+    """Fields of the task's config class (e.g. ``PointingConfig``); unset ones keep their defaults."""
+    action_rate_hz: float = 20.0
+    perception: PerceptionSettings = PerceptionSettings()
+    control: ControlConfig = ControlConfig()
+    ppo: PPOSettings = PPOSettings()
+    training: TrainingSettings = TrainingSettings()
+    curriculum: tuple[CurriculumPoint, ...] = ()
+
+    def __post_init__(self) -> None:
+        config_class = task_entry(self.task).config_class
+        self.task_config(self.task_params)
+        steps = [point.step for point in self.curriculum]
+        if steps != sorted(steps) or any(step < 0 for step in steps):
+            raise ConfigError("curriculum points must have non-negative, increasing steps")
+        names = {f.name for f in dataclasses.fields(config_class)}
+        for point in self.curriculum:
+            unknown = set(point.task_params) - names
+            if unknown:
+                raise ConfigError(
+                    f"unknown task parameter(s) {sorted(unknown)} in [[curriculum]]; valid: {sorted(names)}"
+                )
+            self.task_config({**self.task_params, **point.task_params})
+        if self.ppo.batch_size > self.ppo.n_envs * self.ppo.n_steps:
+            raise ConfigError("ppo.batch_size must not exceed ppo.n_envs * ppo.n_steps")
+
+    def task_config(self, params: dict[str, Any] | None = None) -> Any:
+        """The task's config dataclass with ``params`` (default: ``task_params``) applied."""
+        config_class = task_entry(self.task).config_class
+        params = self.task_params if params is None else params
+        names = {f.name for f in dataclasses.fields(config_class)}
+        unknown = set(params) - names
+        if unknown:
+            raise ConfigError(f"unknown key(s) {sorted(unknown)} in [task_params]; valid: {sorted(names)}")
+        try:
+            return config_class(**params)
+        except (TypeError, ValueError) as error:
+            raise ConfigError(f"[task_params]: {error}") from None
+
+
+def _convert(value: Any, annotation: Any, where: str) -> Any:
+    origin = typing.get_origin(annotation)
+    if origin in (typing.Union, types.UnionType):
+        options = typing.get_args(annotation)
+        if value is None or (value is False and type(None) in options):
+            return None
+        errors = []
+        for option in options:
+            if option is type(None):
+                continue
+            try:
+                return _convert(value, option, where)
+            except ConfigError as error:
+                errors.append(str(error))
+        raise ConfigError(errors[0])
+    if dataclasses.is_dataclass(annotation) and isinstance(annotation, type):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where} must be a table")
+        return from_mapping(annotation, value, where)
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{where} must be an array")
+        item_type = typing.get_args(annotation)[0]
+        return tuple(_convert(item, item_type, f"{where}[{i}]") for i, item in enumerate(value))
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where} must be a table")
+        return dict(value)
+    if annotation is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{where} must be a number, not {value!r}")
+        return float(value)
+    if annotation is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where} must be an integer, not {value!r}")
+        return value
+    if annotation is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where} must be true or false, not {value!r}")
+        return value
+    if annotation is str or typing.get_origin(annotation) is typing.Literal:
+        allowed = typing.get_args(annotation)
+        if not isinstance(value, str) or (allowed and value not in allowed):
+            choices = f" (one of {', '.join(map(repr, allowed))})" if allowed else ""
+            raise ConfigError(f"{where} must be a string{choices}, not {value!r}")
+        return value
+    return value
+
+
+def from_mapping(cls: type, mapping: dict[str, Any], where: str = "") -> Any:
+    """Build the dataclass ``cls`` from a parsed TOML table, strictly."""
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = set(mapping) - set(fields)
+    if unknown:
+        table = f"[{where}]" if where else "the top level"
+        raise ConfigError(f"unknown key(s) {sorted(unknown)} in {table}; valid keys: {', '.join(fields)}")
+    values = {}
+    for name, value in mapping.items():
+        key = f"{where}.{name}" if where else name
+        values[name] = _convert(value, hints[name], key)
+    try:
+        return cls(**values)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as error:
+        raise ConfigError(f"[{where or 'top level'}]: {error}") from None
+
+
+def load_config(path: Path) -> RunConfig:
+    try:
+        with open(path, "rb") as file:
+            data = tomllib.load(file)
+    except FileNotFoundError:
+        raise ConfigError(f"config file {path} does not exist") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{path} is not valid TOML: {error}") from None
+    return from_mapping(RunConfig, data)
+
+
+def _to_plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _to_plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, tuple | list):
+        return [_to_plain(item) for item in value]
+    if isinstance(value, dict):
+        return {key: _to_plain(item) for key, item in value.items()}
+    return value
+
+
+def to_mapping(config: RunConfig) -> dict[str, Any]:
+    """The config as plain dicts and lists, every default filled in (the resolved config)."""
+    return _to_plain(config)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(item) for item in value) + "]"
+    raise TypeError(f"cannot write {value!r} to TOML")
+
+
+def _toml_table(mapping: dict[str, Any], name: str, lines: list[str]) -> None:
+    scalars = {k: v for k, v in mapping.items() if v is not None and not isinstance(v, dict) and not _is_tables(v)}
+    if name and (scalars or not mapping):
+        lines.append(f"\n[{name}]")
+    lines.extend(f"{key} = {_toml_value(value)}" for key, value in scalars.items())
+    for key, value in mapping.items():
+        child = f"{name}.{key}" if name else key
+        if isinstance(value, dict):
+            _toml_table(value, child, lines)
+        elif _is_tables(value):
+            for item in value:
+                lines.append(f"\n[[{child}]]")
+                _toml_table_body(item, child, lines)
+
+
+def _toml_table_body(mapping: dict[str, Any], name: str, lines: list[str]) -> None:
+    lines.extend(f"{k} = {_toml_value(v)}" for k, v in mapping.items() if v is not None and not isinstance(v, dict))
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            lines.append(f"[{name}.{key}]")
+            lines.extend(f"{k} = {_toml_value(v)}" for k, v in value.items())
+
+
+def _is_tables(value: Any) -> bool:
+    return isinstance(value, list) and bool(value) and all(isinstance(item, dict) for item in value)
+
+
+def dump_config(config: RunConfig) -> str:
+    """TOML text that ``load_config`` reads back into an equal config (``None`` values omitted)."""
+    lines: list[str] = []
+    _toml_table(to_mapping(config), "", lines)
+    return "\n".join(lines).lstrip("\n") + "\n"

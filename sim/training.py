@@ -1,0 +1,380 @@
+"""Training a simulated user with stable-baselines3 PPO.
+
+``train(config, run_dir)`` writes into ``run_dir``:
+
+- ``config.toml`` (the resolved config) and ``run.json`` (seed, library versions, start time);
+- ``checkpoints/step_<N>.zip`` with the policy and optimiser, and ``vecnormalize_<N>.pkl``;
+- ``metrics.jsonl``: one line per rollout (step, episode return, success rate, episode length,
+  steps/s and the current curriculum parameters);
+- ``policy.zip`` and ``vecnormalize.pkl`` when training finishes.
+
+Extension happens through callbacks only: progress hooks, a cooperative stop flag, checkpoints,
+the metrics log and the curriculum are each one callback.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import platform
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3 import PPO
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
+from torch import nn
+
+from sim.config import ConfigError, RunConfig, dump_config
+from sim.env import SimUserEnv
+from sim.vec_env import BatchVecEnv
+
+CHECKPOINTS = "checkpoints"
+METRICS = "metrics.jsonl"
+FINAL_POLICY = "policy.zip"
+FINAL_NORMALIZATION = "vecnormalize.pkl"
+
+
+# -- environments ----------------------------------------------------------------------------
+def make_env(config: RunConfig, action_rate_hz: float | None = None, task_params: dict | None = None) -> SimUserEnv:
+    perception = config.perception
+    return SimUserEnv(
+        task=config.task,
+        task_config=config.task_config(task_params),
+        vision=perception.vision if perception.vision is not None else False,
+        proprioception=perception.proprioception,
+        tactile=perception.tactile,
+        target=perception.target,
+        stateful=perception.stateful,
+        control=config.control,
+        action_rate_hz=action_rate_hz or config.action_rate_hz,
+    )
+
+
+def make_vec_env(config: RunConfig, n_envs: int | None = None) -> BatchVecEnv:
+    params = {**config.task_params, **Curriculum(config.curriculum).params_at(0)}
+    vec = BatchVecEnv([lambda: make_env(config, task_params=params) for _ in range(n_envs or config.ppo.n_envs)])
+    vec.seed(config.training.seed)
+    return vec
+
+
+# -- policy ----------------------------------------------------------------------------------
+class SimUserExtractor(BaseFeaturesExtractor):
+    """A small CNN for ``vision`` and an MLP for every vector observation, concatenated."""
+
+    def __init__(self, observation_space: spaces.Dict, vector_features: int = 128, cnn_features: int = 128):
+        shapes = {key: tuple(space.shape or ()) for key, space in observation_space.spaces.items()}
+        vector_keys = [key for key in shapes if key != "vision"]
+        vector_size = sum(int(np.prod(shapes[key])) for key in vector_keys)
+        has_vision = "vision" in observation_space.spaces
+        super().__init__(observation_space, features_dim=vector_features + (cnn_features if has_vision else 0))
+        self.vector_keys = vector_keys
+        self.vector = nn.Sequential(nn.Linear(vector_size, vector_features), nn.LeakyReLU())
+        self.cnn: nn.Module | None = None
+        if has_vision:
+            channels = shapes["vision"][0]
+            conv = nn.Sequential(
+                nn.Conv2d(channels, 16, kernel_size=5, stride=2),
+                nn.LeakyReLU(),
+                nn.Conv2d(16, 32, kernel_size=3, stride=2),
+                nn.LeakyReLU(),
+                nn.Conv2d(32, 32, kernel_size=3, stride=2),
+                nn.LeakyReLU(),
+                nn.Flatten(),
+            )
+            with torch.no_grad():
+                flat = conv(torch.zeros(1, *shapes["vision"])).shape[1]
+            self.cnn = nn.Sequential(conv, nn.Linear(flat, cnn_features), nn.LeakyReLU())
+
+    def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        vectors = torch.cat([observations[key].flatten(1) for key in self.vector_keys], dim=1)
+        features = [self.vector(vectors)]
+        if self.cnn is not None:
+            features.append(self.cnn(observations["vision"]))
+        return torch.cat(features, dim=1)
+
+
+def linear_schedule(start: float, end: float) -> Callable[[float], float]:
+    """SB3 schedule: ``progress_remaining`` goes from 1 to 0 over the training."""
+
+    def schedule(progress_remaining: float) -> float:
+        return end + (start - end) * progress_remaining
+
+    return schedule
+
+
+def make_model(config: RunConfig, env: VecEnv, run_dir: Path) -> PPO:
+    ppo = config.ppo
+    return PPO(
+        "MultiInputPolicy",
+        env,
+        learning_rate=linear_schedule(ppo.learning_rate, ppo.learning_rate_final),
+        n_steps=ppo.n_steps,
+        batch_size=ppo.batch_size,
+        n_epochs=ppo.n_epochs,
+        gamma=ppo.gamma,
+        gae_lambda=ppo.gae_lambda,
+        clip_range=ppo.clip_range,
+        ent_coef=ppo.ent_coef,
+        vf_coef=ppo.vf_coef,
+        max_grad_norm=ppo.max_grad_norm,
+        target_kl=ppo.target_kl,
+        seed=config.training.seed,
+        device="cpu",
+        tensorboard_log=str(run_dir / "tensorboard") if config.training.tensorboard else None,
+        policy_kwargs={
+            "features_extractor_class": SimUserExtractor,
+            "features_extractor_kwargs": {"vector_features": ppo.vector_features, "cnn_features": ppo.cnn_features},
+            "net_arch": {"pi": list(ppo.net_arch), "vf": list(ppo.net_arch)},
+            "activation_fn": nn.LeakyReLU,
+            "log_std_init": ppo.log_std_init,
+        },
+    )
+
+
+# -- curriculum ------------------------------------------------------------------------------
+class Curriculum:
+    """Task parameters by training step: numbers interpolate linearly between points, other
+    values switch at each point; before the first point and after the last they hold."""
+
+    def __init__(self, points):
+        self.points = list(points)
+
+    def params_at(self, step: int) -> dict[str, Any]:
+        if not self.points:
+            return {}
+        params: dict[str, Any] = {}
+        for name in {name for point in self.points for name in point.task_params}:
+            known = [(p.step, p.task_params[name]) for p in self.points if name in p.task_params]
+            params[name] = known[0][1]
+            for (step0, value0), (step1, value1) in itertools.pairwise(known):
+                if step >= step1:
+                    params[name] = value1
+                elif step > step0:
+                    numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in (value0, value1))
+                    fraction = (step - step0) / (step1 - step0)
+                    params[name] = value0 + fraction * (value1 - value0) if numeric else value0
+                    break
+        return params
+
+
+# -- callbacks -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Progress:
+    steps_done: int
+    total_steps: int
+    steps_per_s: float
+    eta_s: float
+    metrics: dict[str, float] = field(default_factory=dict)
+
+
+ProgressHook = Callable[[Progress], None]
+
+
+class TrainingCallback(BaseCallback):
+    """Episode statistics, metrics log, progress hooks, curriculum, checkpoints and the stop flag."""
+
+    def __init__(self, config: RunConfig, run_dir: Path, hooks: list[ProgressHook], stop: threading.Event | None):
+        super().__init__()
+        self.config = config
+        self.run_dir = run_dir
+        self.hooks = hooks
+        self.stop = stop
+        self.curriculum = Curriculum(config.curriculum)
+        self.stopped = False
+        self._hits: np.ndarray | None = None
+        self._targets: np.ndarray | None = None
+        self._returns: list[float] = []
+        self._lengths: list[int] = []
+        self._success: list[float] = []
+        self._last_checkpoint = 0
+        # Step and time at the previous rollout's end: the rate between two ends includes the update.
+        self._previous_report = (0, time.perf_counter())
+        self._applied_params: dict[str, Any] = {}
+
+    def _on_training_start(self) -> None:
+        n = self.training_env.num_envs
+        self._hits, self._targets = np.zeros(n), np.zeros(n)
+        self._last_checkpoint = self.num_timesteps
+        self._previous_report = (self.num_timesteps, time.perf_counter())
+        self._apply_curriculum()
+
+    def _apply_curriculum(self) -> None:
+        params = self.curriculum.params_at(self.num_timesteps)
+        if params and params != self._applied_params:
+            self.training_env.env_method("update_task_config", **params)
+            self._applied_params = params
+
+    def _on_rollout_start(self) -> None:
+        self._apply_curriculum()
+
+    def _on_step(self) -> bool:
+        assert self._hits is not None and self._targets is not None
+        for index, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
+            self._hits[index] += bool(info.get("hit"))
+            self._targets[index] += bool(info.get("hit") or info.get("timeout"))
+            if done:
+                if "episode" in info:
+                    self._returns.append(float(info["episode"]["r"]))
+                    self._lengths.append(int(info["episode"]["l"]))
+                if self._targets[index]:
+                    self._success.append(self._hits[index] / self._targets[index])
+                self._hits[index] = self._targets[index] = 0
+        if self.num_timesteps - self._last_checkpoint >= self.config.training.checkpoint_every_steps:
+            save_checkpoint(self.model, self.run_dir)
+            self._last_checkpoint = self.num_timesteps
+        if self.stop is not None and self.stop.is_set():
+            self.stopped = True
+            return False
+        return True
+
+    def _on_rollout_end(self) -> None:
+        start_step, start_time = self._previous_report
+        now = time.perf_counter()
+        steps_per_s = (self.num_timesteps - start_step) / max(now - start_time, 1e-9)
+        self._previous_report = (self.num_timesteps, now)
+        recent = slice(-100, None)
+        metrics: dict[str, Any] = {
+            "step": self.num_timesteps,
+            "time_s": round(time.time(), 3),
+            "episode_return": _mean(self._returns[recent]),
+            "success_rate": _mean(self._success[recent]),
+            "episode_length": _mean(self._lengths[recent]),
+            "episodes": len(self._returns),
+            "steps_per_s": round(steps_per_s, 1),
+            **{f"curriculum_{k}": v for k, v in self._applied_params.items()},
+        }
+        with open(self.run_dir / METRICS, "a") as log:
+            log.write(json.dumps(metrics) + "\n")
+        total = self.config.training.total_steps
+        eta = (total - self.num_timesteps) / steps_per_s if steps_per_s > 0 else math.inf
+        progress = Progress(self.num_timesteps, total, steps_per_s, eta, metrics)
+        for hook in self.hooks:
+            hook(progress)
+
+
+def _mean(values: list) -> float | None:
+    return round(float(np.mean(values)), 4) if values else None
+
+
+# -- checkpoints -----------------------------------------------------------------------------
+def save_checkpoint(model: BaseAlgorithm, run_dir: Path) -> Path:
+    """Policy, optimiser and normalisation state at the model's current step, written atomically."""
+    folder = run_dir / CHECKPOINTS
+    folder.mkdir(parents=True, exist_ok=True)
+    step = model.num_timesteps
+    path = folder / f"step_{step}.zip"
+    _atomic(path, lambda tmp: model.save(tmp))
+    normalization = model.get_vec_normalize_env()
+    if normalization is not None:
+        _atomic(folder / f"vecnormalize_{step}.pkl", normalization.save)
+    return path
+
+
+def _atomic(path: Path, write: Callable[[str], Any]) -> None:
+    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
+    write(str(tmp))
+    os.replace(tmp, path)
+
+
+def latest_checkpoint(run_dir: Path) -> tuple[int, Path] | None:
+    found = [(int(p.stem.split("_")[1]), p) for p in (run_dir / CHECKPOINTS).glob("step_*.zip")]
+    return max(found) if found else None
+
+
+# -- the run ---------------------------------------------------------------------------------
+def library_versions() -> dict[str, str]:
+    versions = {"python": platform.python_version()}
+    for package in ("simuser", "mujoco", "myo-sim", "stable-baselines3", "torch", "gymnasium", "numpy"):
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = "not installed"
+    return versions
+
+
+def _wrap(vec: VecEnv, config: RunConfig) -> VecNormalize:
+    training = config.training
+    return VecNormalize(
+        VecMonitor(vec),
+        norm_obs=training.normalize_observations,
+        norm_reward=training.normalize_rewards,
+        gamma=config.ppo.gamma,
+    )
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    steps_done: int
+    stopped: bool
+    """True when the stop flag ended training early (a checkpoint was written)."""
+    wall_time_s: float
+    policy: Path | None
+
+
+def train(
+    config: RunConfig,
+    run_dir: Path,
+    *,
+    resume: bool = False,
+    hooks: list[ProgressHook] | None = None,
+    stop: threading.Event | None = None,
+) -> TrainResult:
+    """Train (or, with ``resume``, continue from the last checkpoint) until ``total_steps``."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    config_path = run_dir / "config.toml"
+    resolved = dump_config(config)
+    checkpoint = latest_checkpoint(run_dir) if resume else None
+    if resume:
+        if not config_path.exists():
+            raise ConfigError(f"{run_dir} holds no run to resume (no config.toml)")
+        if config_path.read_text() != resolved:
+            raise ConfigError(f"the config differs from the one {run_dir} was started with; resume with that one")
+    elif config_path.exists():
+        raise ConfigError(f"{run_dir} already holds a run; pass --resume to continue it or choose another --out")
+    config_path.write_text(resolved)
+    run_info = {"seed": config.training.seed, "versions": library_versions(), "started": time.time()}
+    (run_dir / "run.json").write_text(json.dumps(run_info, indent=2) + "\n")
+
+    torch.set_num_threads(max(1, len(os.sched_getaffinity(0))))
+    vec = make_vec_env(config)
+    if checkpoint is not None:
+        step, path = checkpoint
+        normalization_path = path.with_name(f"vecnormalize_{step}.pkl")
+        env = (
+            VecNormalize.load(str(normalization_path), VecMonitor(vec))
+            if normalization_path.exists()
+            else _wrap(vec, config)
+        )
+        model = PPO.load(path, env=env, device="cpu")
+    else:
+        env = _wrap(vec, config)
+        model = make_model(config, env, run_dir)
+    callback = TrainingCallback(config, run_dir, list(hooks or []), stop)
+    start = time.perf_counter()
+    remaining = config.training.total_steps - model.num_timesteps
+    policy = None
+    try:
+        if remaining > 0:
+            model.learn(total_timesteps=remaining, callback=CallbackList([callback]), reset_num_timesteps=False)
+        if not callback.stopped:
+            policy = run_dir / FINAL_POLICY
+            _atomic(policy, lambda tmp: model.save(tmp))
+            _atomic(run_dir / FINAL_NORMALIZATION, env.save)
+    finally:
+        save_checkpoint(model, run_dir)
+        env.close()
+    wall = time.perf_counter() - start
+    return TrainResult(model.num_timesteps, callback.stopped, wall, policy)
