@@ -40,6 +40,24 @@ def _train(args: argparse.Namespace) -> None:
     print(f"trained {result.steps_done:,} steps in {_format_duration(result.wall_time_s)}; policy: {result.policy}")
 
 
+def _evaluate(args: argparse.Namespace) -> None:
+    from sim.evaluation import evaluate
+
+    out = Path(args.out)
+    summary = evaluate(args.user, out, episodes=args.episodes, rate_hz=args.rate_hz, variant=args.task_variant,
+                       seed=args.seed)  # fmt: skip
+    fitts = summary.get("fitts", {})
+    fitts_text = (
+        f"Fitts a = {fitts['a_s']:.3f} s, b = {fitts['b_s_per_bit']:.3f} s/bit, R² = {fitts['r_squared']:.3f}"
+        if "a_s" in fitts
+        else f"Fitts: {fitts.get('error')}"
+    )
+    print(
+        f"{summary['trials']} trials, success rate {summary['success_rate']:.2%}, "
+        f"mean trial time {summary['mean_trial_time_s']:.3f} s; {fitts_text}; results in {out}"
+    )
+
+
 def _bench(args: argparse.Namespace) -> None:
     from sim.bench import BenchConfig, run
 
@@ -60,6 +78,15 @@ def main(argv: list[str] | None = None) -> int:
     train.add_argument("--out", required=True, help="run folder for config, checkpoints, metrics and policy")
     train.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     train.set_defaults(run=_train)
+
+    evaluate = commands.add_parser("evaluate", help="evaluate a trained user; writes trials, trajectories, summary")
+    evaluate.add_argument("user", help="a run folder or the name of a shipped user (e.g. pointing)")
+    evaluate.add_argument("--episodes", type=int, default=100, help="episodes to run (default 100)")
+    evaluate.add_argument("--rate-hz", type=float, default=100.0, help="policy rate (default 100, the paper's)")
+    evaluate.add_argument("--task-variant", choices=["random", "iso"], help="task variant (default: as trained)")
+    evaluate.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
+    evaluate.add_argument("--out", required=True, help="folder for the results")
+    evaluate.set_defaults(run=_evaluate)
 
     args = parser.parse_args(argv)
     if args.command == "bench" and (args.seconds <= 0 or args.envs < 1):

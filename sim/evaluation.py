@@ -1,0 +1,331 @@
+"""Evaluating a trained simulated user: deterministic episodes, per-trial table, trajectories,
+summary and plots (paper §4.2).
+
+``evaluate(user, out_dir)`` writes:
+
+- ``trials.csv``: one row per trial (the time between two target appearances): ``episode, trial,
+  start_x/y/z`` (fingertip when the target appeared), ``target_x/y/z``, ``distance_m`` (start to
+  target centre), ``width_m`` (target diameter), ``movement_time_s`` (appearance until the
+  fingertip entered the target for the dwell that hit it; the timeout for a miss),
+  ``trial_time_s`` (appearance until hit or timeout), ``hit`` (0/1), ``end_x/y/z`` (fingertip
+  when the trial ended) and ``effort`` (summed neural effort);
+- ``trajectories.npz``: per control step ``episode, trial, time_s, qpos`` (the whole model's, for
+  replay), ``joint_angles_rad`` (the 5 DoF), ``fingertip_m``, ``fingertip_velocity_m_per_s``,
+  ``activation`` (26 muscles), ``target_m``, ``target_radius_m``, plus ``joint_names`` and
+  ``muscle_names``;
+- ``summary.json``: success rate, trial and movement times, Fitts fit, effective throughput,
+  effort, the minimum-jerk comparison, and the user, config, seed and library versions;
+- ``plots/``: ``fitts``, ``projected_by_width`` and ``min_jerk``, each as SVG and PNG.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import pickle
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sim import analysis, plots
+from sim.body import INDEPENDENT_JOINTS, MUSCLES, joint_name
+from sim.config import ConfigError, RunConfig, load_config, to_mapping
+from sim.env import SimUserEnv
+from sim.scene import BODY_PREFIX
+from sim.training import CHECKPOINTS, FINAL_NORMALIZATION, FINAL_POLICY, latest_checkpoint, library_versions, make_env
+
+#: Trained users shipped with the package, by name.
+SHIPPED_USERS = Path(__file__).parent / "users"
+
+TRIAL_COLUMNS = (
+    "episode", "trial", "start_x", "start_y", "start_z", "target_x", "target_y", "target_z", "distance_m",
+    "width_m", "movement_time_s", "trial_time_s", "hit", "end_x", "end_y", "end_z", "effort",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class User:
+    """A trained policy with the config it was trained with."""
+
+    name: str
+    config: RunConfig
+    policy: PPO
+    normalization: VecNormalize | None
+
+
+def shipped_users() -> list[str]:
+    return (
+        sorted(p.name for p in SHIPPED_USERS.iterdir() if (p / FINAL_POLICY).exists()) if SHIPPED_USERS.exists() else []
+    )
+
+
+def load_user(user: str | Path) -> User:
+    """A run folder (its final policy, else its last checkpoint) or the name of a shipped user."""
+    folder = Path(user)
+    if not folder.is_dir():
+        if (SHIPPED_USERS / str(user)).is_dir():
+            folder = SHIPPED_USERS / str(user)
+        else:
+            raise ConfigError(
+                f"no run folder or shipped user {str(user)!r}; shipped users: {', '.join(shipped_users())}"
+            )
+    config = load_config(folder / "config.toml")
+    policy_path, normalization_path = folder / FINAL_POLICY, folder / FINAL_NORMALIZATION
+    if not policy_path.exists():
+        checkpoint = latest_checkpoint(folder)
+        if checkpoint is None:
+            raise ConfigError(f"{folder} holds neither {FINAL_POLICY} nor a checkpoint in {CHECKPOINTS}/")
+        step, policy_path = checkpoint
+        normalization_path = policy_path.with_name(f"vecnormalize_{step}.pkl")
+    normalization = None
+    if normalization_path.exists():
+        with open(normalization_path, "rb") as file:
+            normalization = pickle.load(file)
+        normalization.training = False
+    return User(folder.name, config, PPO.load(policy_path, device="cpu"), normalization)
+
+
+@dataclass
+class _Trial:
+    episode: int
+    index: int
+    start: np.ndarray
+    target: np.ndarray
+    radius_m: float
+    started_s: float
+    effort: float = 0.0
+
+
+class _Recorder:
+    """Collects trials and per-step trajectories while episodes run."""
+
+    def __init__(self, env: SimUserEnv):
+        model = env.model
+        self.env = env
+        self.joints = [model.joint(BODY_PREFIX + joint_name(name)).qposadr[0] for name in INDEPENDENT_JOINTS]
+        self.muscles = [model.actuator(BODY_PREFIX + name).id for name in MUSCLES]
+        self.fingertip = env._fingertip
+        self.rows: list[dict[str, Any]] = []
+        self.steps: dict[str, list] = {key: [] for key in (
+            "episode", "trial", "time_s", "qpos", "joint_angles_rad", "fingertip_m", "fingertip_velocity_m_per_s",
+            "activation", "target_m", "target_radius_m",
+        )}  # fmt: skip
+        self._velocity = np.zeros(6)
+        self.env_steps = 0
+
+    def fingertip_position(self) -> np.ndarray:
+        return self.env.data.site_xpos[self.fingertip].copy()
+
+    def open_trial(self, episode: int, index: int, time_s: float) -> _Trial:
+        task = self.env.task
+        return _Trial(
+            episode, index, self.fingertip_position(), task.target_position.copy(), task.target_radius_m, time_s
+        )
+
+    def record_step(self, trial: _Trial, time_s: float) -> None:
+        data = self.env.data
+        mujoco.mj_objectVelocity(self.env.model, data, mujoco.mjtObj.mjOBJ_SITE, self.fingertip, self._velocity, 0)
+        steps = self.steps
+        steps["episode"].append(trial.episode)
+        steps["trial"].append(trial.index)
+        steps["time_s"].append(time_s)
+        steps["qpos"].append(data.qpos.copy())
+        steps["joint_angles_rad"].append(data.qpos[self.joints].copy())
+        steps["fingertip_m"].append(self.fingertip_position())
+        steps["fingertip_velocity_m_per_s"].append(self._velocity[3:].copy())
+        steps["activation"].append(data.act[self.env._act].copy())
+        steps["target_m"].append(trial.target.copy())
+        steps["target_radius_m"].append(trial.radius_m)
+
+    def close_trial(self, trial: _Trial, time_s: float, hit: bool) -> None:
+        config = self.env.task.config
+        trial_time = time_s - trial.started_s
+        end = self.fingertip_position()
+        self.rows.append({
+            "episode": trial.episode, "trial": trial.index,
+            "start_x": trial.start[0], "start_y": trial.start[1], "start_z": trial.start[2],
+            "target_x": trial.target[0], "target_y": trial.target[1], "target_z": trial.target[2],
+            "distance_m": float(np.linalg.norm(trial.target - trial.start)), "width_m": 2 * trial.radius_m,
+            "movement_time_s": trial_time - config.dwell_time_s if hit else trial_time,
+            "trial_time_s": trial_time, "hit": int(hit),
+            "end_x": end[0], "end_y": end[1], "end_z": end[2], "effort": trial.effort,
+        })  # fmt: skip
+
+
+def _normalize(user: User, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    return obs if user.normalization is None else user.normalization.normalize_obs(obs)  # type: ignore[return-value]
+
+
+def run_episodes(user: User, episodes: int, rate_hz: float, variant: str | None, seed: int) -> _Recorder:
+    params = dict(user.config.task_params)
+    if variant is not None:
+        params["variant"] = variant
+    # One observation at a time: extra torch threads only spin and steal the core from the physics.
+    torch.set_num_threads(1)
+    env = make_env(user.config, action_rate_hz=rate_hz, task_params=params)
+    recorder = _Recorder(env)
+    period = env.control_period_s
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=seed + episode)
+        time_s, trial_index = 0.0, 0
+        trial = recorder.open_trial(episode, trial_index, time_s)
+        recorder.record_step(trial, time_s)
+        terminated = truncated = False
+        while not (terminated or truncated):
+            action, _ = user.policy.predict(_normalize(user, obs), deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action)
+            time_s += period
+            recorder.env_steps += 1
+            trial.effort += info["effort"]
+            if info["hit"] or info["timeout"]:
+                recorder.record_step(trial, time_s)
+                recorder.close_trial(trial, time_s, bool(info["hit"]))
+                trial_index += 1
+                trial = recorder.open_trial(episode, trial_index, time_s)
+            recorder.record_step(trial, time_s)
+    env.close()
+    return recorder
+
+
+def _trial_table(rows: list[dict[str, Any]]) -> analysis.TrialTable:
+    def column(name: str) -> np.ndarray:
+        return np.array([row[name] for row in rows])
+
+    def points(prefix: str) -> np.ndarray:
+        return np.column_stack([column(f"{prefix}_{axis}") for axis in "xyz"])
+
+    return analysis.TrialTable(
+        episode=column("episode"), trial=column("trial"),
+        start_position_m=points("start"), target_position_m=points("target"),
+        distance_m=column("distance_m"), width_m=column("width_m"),
+        movement_time_s=column("movement_time_s"), hit=column("hit").astype(bool), endpoint_m=points("end"),
+    )  # fmt: skip
+
+
+def _write_atomic(path: Path, write) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def _analyse(recorder: _Recorder, out_dir: Path) -> dict[str, Any]:
+    table = _trial_table(recorder.rows)
+    results: dict[str, Any] = {}
+    plot_dir = out_dir / "plots"
+    plot_dir.mkdir(exist_ok=True)
+    try:
+        fit = analysis.fit_fitts(table.distance_m, table.width_m, table.movement_time_s, table.hit)
+        results["fitts"] = {"a_s": fit.a_s, "b_s_per_bit": fit.b_s_per_bit, "r_squared": fit.r_squared,
+                            "n_groups": fit.n_groups, "n_trials": fit.n_trials}  # fmt: skip
+        plots.plot_fitts(fit, plot_dir, trials=table)
+    except ValueError as error:
+        results["fitts"] = {"error": str(error)}
+    # The first trial of an episode starts from the resting arm, not from a target: ISO sequences skip it.
+    movements = table.trial > 0
+    try:
+        previous = analysis.previous_target_positions(table)
+        throughput = analysis.effective_throughput(
+            previous[movements], table.target_position_m[movements], table.endpoint_m[movements],  # type: ignore[index]
+            table.movement_time_s[movements], table.hit[movements], table.episode[movements],
+        )  # fmt: skip
+        results["throughput"] = {
+            "throughput_bits_per_s": throughput.throughput_bits_per_s,
+            "error_rate": throughput.error_rate,
+            "mean_effective_width_m": float(np.mean(throughput.effective_width_m)),
+            "mean_effective_id_bits": float(np.mean(throughput.effective_id_bits)),
+            "sequences": int(throughput.sequence_ids.size),
+        }
+    except ValueError as error:
+        results["throughput"] = {"error": str(error)}
+    steps = {key: np.asarray(value) for key, value in recorder.steps.items()}
+    projections, widths, comparisons = [], [], []
+    for row in recorder.rows:
+        if not row["hit"] or row["trial"] == 0:
+            continue
+        rows = (steps["episode"] == row["episode"]) & (steps["trial"] == row["trial"])
+        trajectory = analysis.Trajectory(steps["time_s"][rows], steps["fingertip_m"][rows],
+                                         steps["fingertip_velocity_m_per_s"][rows])  # fmt: skip
+        start = np.array([row["start_x"], row["start_y"], row["start_z"]])
+        target = np.array([row["target_x"], row["target_y"], row["target_z"]])
+        projection = analysis.project_trajectory(trajectory, start, target)
+        entry = analysis.first_entry_index(trajectory, target, row["width_m"] / 2)
+        projections.append(projection)
+        widths.append(row["width_m"])
+        if entry is not None and entry >= 1:
+            comparisons.append((row["movement_time_s"], analysis.compare_minimum_jerk(projection, entry)))
+    if projections:
+        plots.plot_projected_by_width(analysis.mean_projection_by_width(projections, widths), plot_dir)
+    if comparisons:
+        comparisons.sort(key=lambda item: item[0])
+        plots.plot_min_jerk(comparisons[len(comparisons) // 2][1], plot_dir)
+        results["minimum_jerk"] = {
+            "mean_position_rmse": float(np.mean([c.position_rmse for _, c in comparisons])),
+            "mean_velocity_rmse_per_s": float(np.mean([c.velocity_rmse_per_s for _, c in comparisons])),
+            "trials": len(comparisons),
+        }
+    return results
+
+
+def evaluate(
+    user: str | Path,
+    out_dir: Path,
+    *,
+    episodes: int = 100,
+    rate_hz: float = 100.0,
+    variant: str | None = None,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Run ``episodes`` deterministic episodes and write the files described in the module docstring."""
+    if episodes < 1:
+        raise ConfigError("episodes must be at least 1")
+    loaded = load_user(user)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    recorder = run_episodes(loaded, episodes, rate_hz, variant, seed)
+
+    def write_trials(tmp: Path) -> None:
+        with open(tmp, "w", newline="") as file:
+            writer = csv.DictWriter(file, fieldnames=TRIAL_COLUMNS)
+            writer.writeheader()
+            writer.writerows(recorder.rows)
+
+    _write_atomic(out_dir / "trials.csv", write_trials)
+    arrays: dict[str, Any] = {key: np.asarray(value, dtype=np.float32 if key not in ("episode", "trial") else np.int32)
+              for key, value in recorder.steps.items()}  # fmt: skip
+    arrays["joint_names"] = np.array(INDEPENDENT_JOINTS)
+    arrays["muscle_names"] = np.array(MUSCLES)
+
+    def write_npz(tmp: Path) -> None:
+        with open(tmp, "wb") as file:
+            np.savez_compressed(file, **arrays)
+
+    _write_atomic(out_dir / "trajectories.npz", write_npz)
+    rows = recorder.rows
+    hits = [row for row in rows if row["hit"]]
+    summary: dict[str, Any] = {
+        "user": loaded.name,
+        "episodes": episodes,
+        "rate_hz": rate_hz,
+        "variant": variant or loaded.config.task_params.get("variant", "random"),
+        "seed": seed,
+        "trials": len(rows),
+        "hits": len(hits),
+        "success_rate": len(hits) / len(rows) if rows else 0.0,
+        "mean_trial_time_s": float(np.mean([row["trial_time_s"] for row in rows])) if rows else None,
+        "mean_movement_time_s": float(np.mean([row["movement_time_s"] for row in hits])) if hits else None,
+        "effort": {
+            "mean_per_trial": float(np.mean([row["effort"] for row in rows])) if rows else None,
+            "mean_per_step": float(sum(row["effort"] for row in rows) / max(recorder.env_steps, 1)),
+        },
+        **_analyse(recorder, out_dir),
+        "config": to_mapping(loaded.config),
+        "versions": library_versions(),
+    }
+    _write_atomic(out_dir / "summary.json", lambda tmp: tmp.write_text(json.dumps(summary, indent=2) + "\n"))
+    return summary

@@ -1,0 +1,65 @@
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from sim.config import ConfigError, PPOSettings, RunConfig, TrainingSettings
+from sim.evaluation import TRIAL_COLUMNS, evaluate
+from sim.training import train
+
+
+@pytest.fixture(scope="module")
+def briefly_trained(tmp_path_factory):
+    run = tmp_path_factory.mktemp("run")
+    config = RunConfig(
+        task_params={"targets_per_episode": 3},
+        ppo=PPOSettings(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(32, 32), vector_features=32),
+        training=TrainingSettings(total_steps=128, seed=0, checkpoint_every_steps=128),
+    )
+    train(config, run)
+    return run
+
+
+def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
+    summary = evaluate(briefly_trained, tmp_path, episodes=2, rate_hz=100, seed=7)
+    with open(tmp_path / "trials.csv") as file:
+        rows = list(csv.DictReader(file))
+    assert tuple(rows[0]) == TRIAL_COLUMNS
+    assert len(rows) == 6 and {row["episode"] for row in rows} == {"0", "1"}
+    for row in rows:
+        assert row["hit"] in ("0", "1")
+        start = np.array([float(row[f"start_{a}"]) for a in "xyz"])
+        target = np.array([float(row[f"target_{a}"]) for a in "xyz"])
+        assert float(row["distance_m"]) == pytest.approx(np.linalg.norm(target - start))
+        assert 0.1 <= float(row["width_m"]) <= 0.3
+        assert 0 < float(row["movement_time_s"]) <= float(row["trial_time_s"]) <= 4.0 + 1e-6
+
+    trajectories = np.load(tmp_path / "trajectories.npz")
+    steps = len(trajectories["time_s"])
+    for key, width in [("qpos", 16), ("joint_angles_rad", 5), ("fingertip_m", 3), ("fingertip_velocity_m_per_s", 3),
+                       ("activation", 26), ("target_m", 3)]:  # fmt: skip
+        assert trajectories[key].shape == (steps, width)
+    assert trajectories["target_radius_m"].shape == (steps,)
+    assert list(trajectories["joint_names"]) == [
+        "elv_angle",
+        "shoulder_elv",
+        "shoulder_rot",
+        "elbow_flexion",
+        "pro_sup",
+    ]
+    # 100 Hz: consecutive samples of one trial are 10 ms apart.
+    first_trial = (trajectories["episode"] == 0) & (trajectories["trial"] == 0)
+    assert np.diff(trajectories["time_s"][first_trial]) == pytest.approx(0.01, abs=1e-5)
+
+    saved = json.loads((tmp_path / "summary.json").read_text())
+    assert saved["trials"] == 6 and saved["success_rate"] == summary["success_rate"]
+    assert saved["success_rate"] == sum(int(row["hit"]) for row in rows) / 6
+    for key in ("mean_trial_time_s", "fitts", "throughput", "effort", "config", "versions", "seed"):
+        assert key in saved
+    assert saved["seed"] == 7 and saved["rate_hz"] == 100
+
+
+def test_unknown_user_names_the_shipped_ones(tmp_path):
+    with pytest.raises(ConfigError, match="no run folder or shipped user 'nobody'"):
+        evaluate("nobody", tmp_path)

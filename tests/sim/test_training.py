@@ -1,0 +1,87 @@
+import json
+import math
+import threading
+
+import pytest
+from stable_baselines3 import PPO
+
+from sim.config import ConfigError, CurriculumPoint, PPOSettings, RunConfig, TrainingSettings
+from sim.training import Curriculum, latest_checkpoint, train
+
+ROLLOUT = 2 * 64  # n_envs * n_steps below
+
+
+def tiny_config(total_steps=4 * ROLLOUT):
+    return RunConfig(
+        task_params={"targets_per_episode": 3},
+        ppo=PPOSettings(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(32, 32), vector_features=32),
+        training=TrainingSettings(total_steps=total_steps, seed=3, checkpoint_every_steps=ROLLOUT),
+    )
+
+
+def adam_steps(model: PPO) -> int:
+    state = model.policy.optimizer.state_dict()["state"]
+    return int(next(iter(state.values()))["step"])
+
+
+def test_curriculum_interpolates_numbers_and_holds_at_the_ends():
+    curriculum = Curriculum([CurriculumPoint(100, {"r": 0.15, "v": "a"}), CurriculumPoint(300, {"r": 0.05, "v": "b"})])
+    assert curriculum.params_at(0) == {"r": 0.15, "v": "a"}
+    assert curriculum.params_at(200)["r"] == pytest.approx(0.10)
+    assert curriculum.params_at(200)["v"] == "a"
+    assert curriculum.params_at(300) == {"r": 0.05, "v": "b"}
+    assert curriculum.params_at(10_000) == {"r": 0.05, "v": "b"}
+    assert Curriculum([]).params_at(5) == {}
+
+
+def test_stop_flag_then_resume_continues_step_count_and_optimiser(tmp_path):
+    config = tiny_config()
+    stop = threading.Event()
+    seen = []
+
+    def stop_after_two_rollouts(progress):
+        seen.append(progress.steps_done)
+        if progress.steps_done >= 2 * ROLLOUT:
+            stop.set()
+
+    first = train(config, tmp_path, hooks=[stop_after_two_rollouts], stop=stop)
+    assert first.stopped and first.policy is None
+    step, path = latest_checkpoint(tmp_path)
+    assert step == first.steps_done and 2 * ROLLOUT <= step < 3 * ROLLOUT + 2
+    at_stop = PPO.load(path, device="cpu")
+    assert at_stop.num_timesteps == step
+    optimiser_steps_at_stop = adam_steps(at_stop)
+    assert optimiser_steps_at_stop == 2 * (ROLLOUT // 64)  # two updates of two minibatches
+
+    resumed_from = []
+    second = train(config, tmp_path, resume=True, hooks=[lambda p: resumed_from.append(p.steps_done)])
+    total = config.training.total_steps
+    rollouts_after = math.ceil((total - step) / ROLLOUT)
+    # SB3 trains in whole rollouts, counting on from the checkpoint's step.
+    assert not second.stopped and second.steps_done == step + rollouts_after * ROLLOUT
+    assert resumed_from[0] > step  # counting on from the checkpoint, not from zero
+    final = PPO.load(second.policy, device="cpu")
+    # The optimiser state came back too: its step counter continued instead of restarting.
+    assert adam_steps(final) == optimiser_steps_at_stop + rollouts_after * 2
+    steps_logged = [json.loads(line)["step"] for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    assert steps_logged == sorted(steps_logged) and steps_logged[-1] == second.steps_done
+
+
+def test_run_folder_records_config_versions_and_metrics(tmp_path):
+    result = train(tiny_config(total_steps=ROLLOUT), tmp_path)
+    assert (tmp_path / "policy.zip").exists() and (tmp_path / "vecnormalize.pkl").exists()
+    assert result.policy == tmp_path / "policy.zip"
+    run = json.loads((tmp_path / "run.json").read_text())
+    assert run["seed"] == 3 and {"mujoco", "stable-baselines3", "torch", "simuser"} <= set(run["versions"])
+    assert "total_steps = 128" in (tmp_path / "config.toml").read_text()
+    metric = json.loads((tmp_path / "metrics.jsonl").read_text().splitlines()[-1])
+    assert {"step", "episode_return", "success_rate", "episode_length", "steps_per_s"} <= set(metric)
+    assert metric["steps_per_s"] > 0
+
+
+def test_refuses_to_overwrite_a_run_or_resume_with_another_config(tmp_path):
+    train(tiny_config(total_steps=ROLLOUT), tmp_path)
+    with pytest.raises(ConfigError, match="already holds a run"):
+        train(tiny_config(total_steps=ROLLOUT), tmp_path)
+    with pytest.raises(ConfigError, match="differs"):
+        train(tiny_config(total_steps=2 * ROLLOUT), tmp_path, resume=True)
