@@ -43,9 +43,10 @@ class BenchConfig:
     """Measuring time of each figure."""
     vec_envs: int = 16
     """Simulations in the vectorised env."""
-    rounds: int = 5
+    rounds: int = 9
     """Alternating rounds of the figures that are compared (raw physics with one env, one env
-    with the vectorised env); each figure is the median over rounds."""
+    with the vectorised env), each ``seconds / 3`` long; each figure and ratio is the median over
+    rounds. Short alternating rounds cancel the drift of a shared machine's speed."""
 
 
 def _rate(step: Callable[[], int], seconds: float) -> float:
@@ -96,8 +97,8 @@ def run(config: BenchConfig = BenchConfig()) -> None:
     env_step = _env_stepper(env, rng)
     raws, singles = [], []
     for _ in range(config.rounds):
-        raws.append(_rate(physics_step, config.seconds / 2))
-        singles.append(_rate(env_step, config.seconds / 2))
+        raws.append(_rate(physics_step, config.seconds / 3))
+        singles.append(_rate(env_step, config.seconds / 3))
     raw, single = statistics.median(raws), statistics.median(singles)
     _emit("raw_physics_steps_per_s", raw, "steps/s", target=13000, nq=model.nq, nu=model.nu, ntendon=model.ntendon)
     steps = max(data.timer[mujoco.mjtTimer.mjTIMER_STEP].number, 1)
@@ -143,8 +144,8 @@ def run(config: BenchConfig = BenchConfig()) -> None:
 
     singles, vecs = [], []
     for _ in range(config.rounds):
-        singles.append(_rate(env_step, config.seconds / 2))
-        vecs.append(_rate(vec_step, config.seconds / 2))
+        singles.append(_rate(env_step, config.seconds / 3))
+        vecs.append(_rate(vec_step, config.seconds / 3))
     ratios = [v / s for v, s in zip(vecs, singles, strict=True)]
     _emit(
         "vec_env_steps_per_s_no_vision",
