@@ -58,6 +58,15 @@ def _evaluate(args: argparse.Namespace) -> None:
     )
 
 
+def _curve(args: argparse.Namespace) -> None:
+    from sim.evaluation import learning_curve
+
+    for point in learning_curve(Path(args.run), episodes=args.episodes, rate_hz=args.rate_hz):
+        wall = "?" if point.wall_time_s is None else _format_duration(point.wall_time_s)
+        print(f"step {point.step:>10,}  wall {wall:>8}  success {point.success_rate:6.1%}  "
+              f"trial {point.mean_trial_time_s:.3f} s", flush=True)  # fmt: skip
+
+
 def _bench(args: argparse.Namespace) -> None:
     from sim.bench import BenchConfig, run
 
@@ -87,6 +96,12 @@ def main(argv: list[str] | None = None) -> int:
     evaluate.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
     evaluate.add_argument("--out", required=True, help="folder for the results")
     evaluate.set_defaults(run=_evaluate)
+
+    curve = commands.add_parser("curve", help="success rate of every checkpoint of a run (writes curve.csv)")
+    curve.add_argument("run", help="a run folder")
+    curve.add_argument("--episodes", type=int, default=10, help="episodes per checkpoint (default 10)")
+    curve.add_argument("--rate-hz", type=float, default=100.0, help="policy rate (default 100)")
+    curve.set_defaults(run=_curve)
 
     args = parser.parse_args(argv)
     if args.command == "bench" and (args.seconds <= 0 or args.envs < 1):

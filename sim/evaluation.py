@@ -66,8 +66,9 @@ def shipped_users() -> list[str]:
     )
 
 
-def load_user(user: str | Path) -> User:
-    """A run folder (its final policy, else its last checkpoint) or the name of a shipped user."""
+def load_user(user: str | Path, step: int | None = None) -> User:
+    """A run folder (its final policy, else its last checkpoint; or the checkpoint at ``step``) or
+    the name of a shipped user."""
     folder = Path(user)
     if not folder.is_dir():
         if (SHIPPED_USERS / str(user)).is_dir():
@@ -78,7 +79,12 @@ def load_user(user: str | Path) -> User:
             )
     config = load_config(folder / "config.toml")
     policy_path, normalization_path = folder / FINAL_POLICY, folder / FINAL_NORMALIZATION
-    if not policy_path.exists():
+    if step is not None:
+        policy_path = folder / CHECKPOINTS / f"step_{step}.zip"
+        normalization_path = folder / CHECKPOINTS / f"vecnormalize_{step}.pkl"
+        if not policy_path.exists():
+            raise ConfigError(f"{folder.name} has no checkpoint at step {step}")
+    elif not policy_path.exists():
         checkpoint = latest_checkpoint(folder)
         if checkpoint is None:
             raise ConfigError(f"{folder} holds neither {FINAL_POLICY} nor a checkpoint in {CHECKPOINTS}/")
@@ -329,3 +335,49 @@ def evaluate(
     }
     _write_atomic(out_dir / "summary.json", lambda tmp: tmp.write_text(json.dumps(summary, indent=2) + "\n"))
     return summary
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    step: int
+    wall_time_s: float | None
+    """Training time to this checkpoint: the metrics log's steps over their steps/s, summed, so
+    pauses and resumes do not count."""
+    success_rate: float
+    mean_trial_time_s: float
+
+
+def learning_curve(
+    run_dir: Path, *, episodes: int = 10, rate_hz: float = 100.0, seed: int = 10_000
+) -> list[CurvePoint]:
+    """Success rate of every checkpoint of a run on the task as configured (without the curriculum),
+    against training steps and wall time. Written to ``run_dir/curve.csv``."""
+    steps = sorted(int(p.stem.split("_")[1]) for p in (run_dir / CHECKPOINTS).glob("step_*.zip"))
+    log = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines() if line.strip()]
+    elapsed, previous_step, wall_at = 0.0, 0, []
+    for entry in log:
+        elapsed += (entry["step"] - previous_step) / max(entry["steps_per_s"], 1e-9)
+        previous_step = entry["step"]
+        wall_at.append((entry["step"], elapsed))
+    points = []
+    for step in steps:
+        user = load_user(run_dir, step=step)
+        rows = run_episodes(user, episodes, rate_hz, None, seed).rows
+        at = next((wall for logged, wall in wall_at if logged >= step), None)
+        points.append(
+            CurvePoint(
+                step=step,
+                wall_time_s=None if at is None else round(at, 1),
+                success_rate=sum(row["hit"] for row in rows) / len(rows),
+                mean_trial_time_s=float(np.mean([row["trial_time_s"] for row in rows])),
+            )
+        )
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", newline="") as file:
+            writer = csv.writer(file)
+            writer.writerow(["step", "wall_time_s", "success_rate", "mean_trial_time_s"])
+            writer.writerows([p.step, p.wall_time_s, p.success_rate, p.mean_trial_time_s] for p in points)
+
+    _write_atomic(run_dir / "curve.csv", write)
+    return points

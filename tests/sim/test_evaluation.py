@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from sim.config import ConfigError, PPOSettings, RunConfig, TrainingSettings
-from sim.evaluation import TRIAL_COLUMNS, evaluate
+from sim.evaluation import TRIAL_COLUMNS, evaluate, learning_curve
 from sim.training import train
 
 
@@ -63,3 +63,11 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
 def test_unknown_user_names_the_shipped_ones(tmp_path):
     with pytest.raises(ConfigError, match="no run folder or shipped user 'nobody'"):
         evaluate("nobody", tmp_path)
+
+
+def test_learning_curve_scores_every_checkpoint(briefly_trained):
+    points = learning_curve(briefly_trained, episodes=1, rate_hz=20)
+    assert [p.step for p in points] == [128]
+    assert 0.0 <= points[0].success_rate <= 1.0 and points[0].wall_time_s > 0
+    lines = (briefly_trained / "curve.csv").read_text().splitlines()
+    assert lines[0] == "step,wall_time_s,success_rate,mean_trial_time_s" and lines[1].startswith("128,")
