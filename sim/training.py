@@ -14,6 +14,7 @@ the metrics log and the curriculum are each one callback.
 
 from __future__ import annotations
 
+import importlib.util
 import itertools
 import json
 import math
@@ -333,6 +334,8 @@ def train(
     stop: threading.Event | None = None,
 ) -> TrainResult:
     """Train (or, with ``resume``, continue from the last checkpoint) until ``total_steps``."""
+    if config.training.tensorboard and importlib.util.find_spec("tensorboard") is None:
+        raise ConfigError("training.tensorboard = true needs the tensorboard package: pip install tensorboard")
     run_dir.mkdir(parents=True, exist_ok=True)
     config_path = run_dir / "config.toml"
     resolved = dump_config(config)
