@@ -73,9 +73,12 @@ def _bench(args: argparse.Namespace) -> None:
     run(BenchConfig(seconds=args.seconds, vec_envs=args.envs))
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = None) -> int:
+    """``extra_commands`` (name -> help) are listed in the help; whoever passes them runs them."""
     parser = argparse.ArgumentParser(prog="simuser", description="simuser: simulated users for interface evaluation")
     commands = parser.add_subparsers(dest="command", required=True)
+    for name, help_text in (extra_commands or {}).items():
+        commands.add_parser(name, help=help_text, add_help=False)
 
     bench = commands.add_parser("bench", help="measure simulation, rendering and env throughput (JSON lines)")
     bench.add_argument("--seconds", type=float, default=3.0, help="measuring time per figure (default 3)")

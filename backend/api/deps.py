@@ -1,0 +1,82 @@
+"""Request dependencies, as `Annotated` aliases: the app's context, a database session and the current user."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Annotated, cast
+
+from fastapi import Depends, HTTPException, Request, status
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy import Engine
+from sqlalchemy.orm import Session, sessionmaker
+
+from backend.auth import user_for_token
+from backend.models import User
+from backend.settings import Settings
+from backend.storage import ArtifactStore
+
+#: Appended to every 401, so that a client learns how to get in.
+TOKEN_HINT = "send 'Authorization: Bearer <token>'; create a user and token with `python -m backend users create NAME`"
+
+
+@dataclass(frozen=True)
+class AppContext:
+    """What `backend.app.create_app` builds once per app and every request shares."""
+
+    settings: Settings
+    engine: Engine
+    session_factory: sessionmaker[Session]
+    store: ArtifactStore
+
+
+def get_context(request: Request) -> AppContext:
+    """The context of the app serving ``request``."""
+    return cast(AppContext, request.app.state.context)
+
+
+ContextDep = Annotated[AppContext, Depends(get_context)]
+
+
+def get_settings(context: ContextDep) -> Settings:
+    """The app's settings."""
+    return context.settings
+
+
+def get_store(context: ContextDep) -> ArtifactStore:
+    """The app's artifact store."""
+    return context.store
+
+
+def get_session(context: ContextDep) -> Iterator[Session]:
+    """A database session for one request, closed (and rolled back if uncommitted) afterwards."""
+    with context.session_factory() as session:
+        yield session
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+StoreDep = Annotated[ArtifactStore, Depends(get_store)]
+SessionDep = Annotated[Session, Depends(get_session)]
+
+_bearer = HTTPBearer(auto_error=False, description="An API token from `python -m backend users create NAME`.")
+
+
+def get_current_user(
+    session: SessionDep, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
+) -> User:
+    """The user whose bearer token came with the request; 401 when there is none or it is unknown."""
+    if credentials is None:
+        reason = "not authenticated"
+    else:
+        user = user_for_token(session, credentials.credentials)
+        if user is not None:
+            return user
+        reason = "invalid or revoked token"
+    raise HTTPException(
+        status_code=status.HTTP_401_UNAUTHORIZED,
+        detail=f"{reason}: {TOKEN_HINT}",
+        headers={"WWW-Authenticate": "Bearer"},
+    )
+
+
+CurrentUser = Annotated[User, Depends(get_current_user)]

@@ -1,0 +1,8 @@
+"""The versioned REST API: every resource router under ``/api/v1``."""
+
+from fastapi import APIRouter
+
+from backend.api.routes import devices
+
+api_router = APIRouter(prefix="/api/v1")
+api_router.include_router(devices.router)

@@ -1,0 +1,49 @@
+"""The FastAPI application, built from settings by `create_app` (nothing is connected at import time)."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+
+from backend.api.deps import AppContext
+from backend.api.limits import MULTIPART_OVERHEAD_BYTES, BodySizeLimit
+from backend.api.router import api_router
+from backend.api.routes import health
+from backend.db import create_db_engine, create_session_factory
+from backend.services.devices import upload_limit_message
+from backend.settings import Settings
+from backend.storage import ArtifactStore
+
+
+def create_app(settings: Settings) -> FastAPI:
+    """The simuser API for ``settings``: its own engine, sessions and artifact store; OpenAPI at /openapi.json."""
+    engine = create_db_engine(settings)
+    context = AppContext(
+        settings=settings,
+        engine=engine,
+        session_factory=create_session_factory(engine),
+        store=ArtifactStore(settings.artifacts_dir),
+    )
+
+    @asynccontextmanager
+    async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
+        yield
+        engine.dispose()
+
+    app = FastAPI(
+        title="simuser",
+        summary="Evaluate physical interfaces with a simulated, muscle-driven user.",
+        openapi_url="/openapi.json",
+        lifespan=lifespan,
+    )
+    app.state.context = context
+    app.add_middleware(
+        BodySizeLimit,
+        max_body_bytes=settings.max_upload_bytes + MULTIPART_OVERHEAD_BYTES,
+        message=upload_limit_message(settings.max_upload_bytes),
+    )
+    app.include_router(health.router)
+    app.include_router(api_router)
+    return app

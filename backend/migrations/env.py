@@ -1,0 +1,34 @@
+"""Alembic environment: migrate the database named by the settings (passed in by `backend.db.alembic_config`)."""
+
+from typing import Any, Literal
+
+from alembic import context
+from alembic.autogenerate.api import AutogenContext
+
+from backend.db import create_db_engine
+from backend.models import Base, UTCDateTime
+from backend.settings import Settings, load_settings
+
+
+def _render_item(type_: str, item: Any, autogen_context: AutogenContext) -> str | Literal[False]:
+    """Write `UTCDateTime` columns as plain timestamps, so that revisions never import the models."""
+    if type_ == "type" and isinstance(item, UTCDateTime):
+        return "sa.DateTime(timezone=True)"
+    return False
+
+
+settings: Settings = context.config.attributes.get("settings") or load_settings()
+engine = create_db_engine(settings)
+try:
+    with engine.connect() as connection:
+        context.configure(
+            connection=connection,
+            target_metadata=Base.metadata,
+            # SQLite cannot ALTER most constraints; batch mode rebuilds the table instead.
+            render_as_batch=connection.dialect.name == "sqlite",
+            render_item=_render_item,
+        )
+        with context.begin_transaction():
+            context.run_migrations()
+finally:
+    engine.dispose()

@@ -1,0 +1,162 @@
+"""Device uploads: checked by ``python -m sim.devices`` in a child process, stored, and kept per owner."""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path, PurePosixPath
+
+from pydantic import ValidationError
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from backend.models import Device
+from backend.schemas import DeviceSummary
+from backend.storage import ArtifactKind, ArtifactStore
+
+logger = logging.getLogger(__name__)
+
+#: How the checker reports a rejection on stderr (exit status 1); any other failure is the checker's own.
+CHECKER_ERROR_PREFIX = "simuser: error: "
+#: Longest file name kept from a client, in UTF-8 bytes (filesystems allow 255); the suffix is kept whole.
+_MAX_FILENAME_BYTES = 200
+_MAX_SUFFIX_BYTES = 16
+_BINARY_UNITS = (("MiB", 1024 * 1024), ("KiB", 1024))
+
+
+class DeviceTooLarge(ValueError):
+    """The upload is over the size limit."""
+
+
+class DeviceRejected(ValueError):
+    """The checker refused the upload; the message is its one-line reason."""
+
+
+class DeviceCheckFailed(RuntimeError):
+    """The checker itself failed (it crashed, timed out or answered nonsense), so the upload was not judged."""
+
+
+class DeviceNotFound(LookupError):
+    """No device with that id belongs to the user."""
+
+
+def upload_limit_message(limit_bytes: int) -> str:
+    """The one line that tells a client its upload is over ``limit_bytes``."""
+    size = f"{limit_bytes:,} bytes"
+    for unit, unit_bytes in _BINARY_UNITS:
+        if limit_bytes >= unit_bytes:
+            size = f"{limit_bytes / unit_bytes:.4g} {unit} ({size})"
+            break
+    return f"the upload is larger than the limit of {size}; make the device smaller"
+
+
+def display_filename(filename: str | None) -> str:
+    """The base name of a client's file name, printable and short: for display, never a path in the artifact store."""
+    base = PurePosixPath((filename or "").replace("\\", "/")).name
+    base = "".join(char for char in base if char.isprintable())
+    if base.strip(".") == "":
+        return "upload"
+    stem, suffix = os.path.splitext(base)
+    if len(suffix.encode()) > _MAX_SUFFIX_BYTES:
+        stem, suffix = base, ""
+    stem = stem.encode()[: _MAX_FILENAME_BYTES - len(suffix.encode())].decode(errors="ignore")
+    return stem + suffix
+
+
+def check_device(filename: str, payload: bytes, *, timeout_s: float) -> DeviceSummary:
+    """Run ``python -m sim.devices`` on the upload (MuJoCo stays out of this process) and return its summary.
+
+    Raises `DeviceRejected` with the checker's message when it refuses the upload, `DeviceCheckFailed` when
+    the checker does not give a verdict within ``timeout_s``.
+    """
+    with tempfile.TemporaryDirectory(prefix="simuser-upload-") as folder:
+        # Under the client's name, so that the checker's messages name their file. ``-m`` puts this process's
+        # working directory on the checker's sys.path, not this folder, so the name cannot shadow a module.
+        path = Path(folder) / filename
+        path.write_bytes(payload)
+        # Its own session, so that a timeout kills the checker together with the compiler it starts.
+        with subprocess.Popen(
+            [sys.executable, "-m", "sim.devices", str(path)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            start_new_session=True,
+        ) as checker:
+            try:
+                stdout, stderr = checker.communicate(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                os.killpg(checker.pid, signal.SIGKILL)
+                checker.communicate()
+                raise DeviceCheckFailed(f"the device check did not finish within {timeout_s:g} s") from None
+    errors = stderr.decode(errors="replace").strip().splitlines()
+    if checker.returncode == 1 and errors and errors[-1].startswith(CHECKER_ERROR_PREFIX):
+        raise DeviceRejected(errors[-1].removeprefix(CHECKER_ERROR_PREFIX))
+    if checker.returncode != 0:
+        logger.error("device checker exited with %s: %s", checker.returncode, "\n".join(errors[-20:]))
+        raise DeviceCheckFailed(f"the device checker failed (exit status {checker.returncode})")
+    try:
+        return DeviceSummary.model_validate_json(stdout)
+    except ValidationError as error:
+        logger.error("device checker printed an unexpected summary: %s", error)
+        raise DeviceCheckFailed("the device checker printed an unexpected summary") from None
+
+
+def upload_device(
+    session: Session,
+    store: ArtifactStore,
+    *,
+    owner_id: int,
+    filename: str | None,
+    payload: bytes,
+    name: str | None,
+    max_upload_bytes: int,
+    check_timeout_s: float,
+) -> Device:
+    """Check an upload, store its file and record it for ``owner_id``; on any failure nothing stays stored."""
+    if len(payload) > max_upload_bytes:
+        raise DeviceTooLarge(upload_limit_message(max_upload_bytes))
+    shown_filename = display_filename(filename)
+    summary = check_device(shown_filename, payload, timeout_s=check_timeout_s)
+    storage_key = store.put(ArtifactKind.DEVICES, payload)
+    try:
+        device = Device(
+            owner_id=owner_id,
+            name=name or PurePosixPath(shown_filename).stem or shown_filename,
+            filename=shown_filename,
+            storage_key=storage_key,
+            summary=summary.model_dump(mode="json"),
+            size_bytes=len(payload),
+        )
+        session.add(device)
+        session.commit()
+    except BaseException:
+        session.rollback()
+        store.delete(storage_key)
+        raise
+    return device
+
+
+def list_devices(session: Session, owner_id: int) -> Sequence[Device]:
+    """The devices of ``owner_id``, newest first."""
+    statement = select(Device).where(Device.owner_id == owner_id).order_by(Device.created_at.desc(), Device.id.desc())
+    return session.scalars(statement).all()
+
+
+def get_device(session: Session, owner_id: int, device_id: str) -> Device:
+    """The device ``device_id`` if ``owner_id`` owns it; another user's device is reported as missing."""
+    device = session.get(Device, device_id)
+    if device is None or device.owner_id != owner_id:
+        raise DeviceNotFound(f"no device {device_id} in your account")
+    return device
+
+
+def delete_device(session: Session, store: ArtifactStore, owner_id: int, device_id: str) -> None:
+    """Delete the device row, commit, then its file (a crash in between leaves an orphan file, never a dead row)."""
+    device = get_device(session, owner_id, device_id)
+    session.delete(device)
+    session.commit()
+    store.delete(device.storage_key)

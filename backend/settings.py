@@ -1,0 +1,99 @@
+"""Server settings, read from the environment (``SIMUSER_DATA_DIR``, ``DATABASE_URL``, ...)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Self
+
+from pydantic import Field, ValidationError, field_validator, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+MEBIBYTE = 1024 * 1024
+#: ``python -m sim.devices`` refuses larger uploads, and the API holds an upload in memory while it is checked.
+MAX_UPLOAD_BYTES_CAP = 50 * MEBIBYTE
+
+#: Drivers the backend ships with; plain ``postgresql://`` URLs are pointed at psycopg 3.
+_POSTGRES_ALIASES = ("postgres://", "postgresql://")
+_SUPPORTED_DATABASE_PREFIXES = ("sqlite:///", "postgresql+psycopg://")
+_REDIS_PREFIXES = ("redis://", "rediss://", "unix://")
+
+
+class SettingsError(ValueError):
+    """The environment holds a setting the server refuses; the message is one readable line."""
+
+
+class Settings(BaseSettings):
+    """Everything the server and the CLI read from the environment, validated once at start."""
+
+    model_config = SettingsConfigDict(frozen=True, extra="ignore")
+
+    simuser_data_dir: Path = Field(default=Path("./data"), description="Root of the database file and artifacts.")
+    database_url: str = Field(default="", repr=False, description="SQLAlchemy URL; empty: SQLite in the data dir.")
+    redis_url: str | None = Field(default=None, repr=False, description="Job queue broker; unset: the embedded one.")
+    max_upload_bytes: int = Field(
+        default=MAX_UPLOAD_BYTES_CAP, ge=1, le=MAX_UPLOAD_BYTES_CAP, description="Largest device upload, in bytes."
+    )
+    device_validation_timeout_s: float = Field(
+        default=60.0, gt=0, le=600, description="Wall-clock limit for checking one upload."
+    )
+    port: int = Field(default=8000, ge=1, le=65535, description="TCP port of `python -m backend serve` on 127.0.0.1.")
+
+    @field_validator("simuser_data_dir", mode="before")
+    @classmethod
+    def _named_data_dir(cls, value: object) -> object:
+        # An empty variable would otherwise become ".", wherever the process happens to run.
+        if isinstance(value, str) and not value.strip():
+            raise ValueError("is empty; name the directory for the database and the artifacts")
+        return value
+
+    @field_validator("simuser_data_dir")
+    @classmethod
+    def _absolute_data_dir(cls, value: Path) -> Path:
+        # Resolved once so that the server and the CLI agree whatever their working directories.
+        resolved = value.expanduser().resolve()
+        if resolved == Path(resolved.anchor):
+            raise ValueError("is the filesystem root; name a dedicated directory")
+        return resolved
+
+    @field_validator("database_url")
+    @classmethod
+    def _supported_database(cls, value: str) -> str:
+        value = value.strip()
+        for alias in _POSTGRES_ALIASES:
+            if value.startswith(alias):
+                value = "postgresql+psycopg://" + value.removeprefix(alias)
+        if value and not value.startswith(_SUPPORTED_DATABASE_PREFIXES):
+            raise ValueError("must start with sqlite:/// (a file) or postgresql+psycopg://")
+        if value.startswith("sqlite:///") and value.removeprefix("sqlite:///") in ("", ":memory:"):
+            raise ValueError("an in-memory SQLite database would vanish between connections; name a file")
+        return value
+
+    @field_validator("redis_url")
+    @classmethod
+    def _redis_scheme(cls, value: str | None) -> str | None:
+        if value is not None and not value.startswith(_REDIS_PREFIXES):
+            raise ValueError("must start with redis://, rediss:// or unix://")
+        return value or None
+
+    @model_validator(mode="after")
+    def _default_database_in_data_dir(self) -> Self:
+        if not self.database_url:
+            # The model is frozen; this is its one derived default, set while it is being built.
+            object.__setattr__(self, "database_url", f"sqlite:///{self.simuser_data_dir / 'simuser.db'}")
+        return self
+
+    @property
+    def artifacts_dir(self) -> Path:
+        """Where uploaded devices and job outputs are stored."""
+        return self.simuser_data_dir / "artifacts"
+
+
+def load_settings() -> Settings:
+    """Read the settings from the environment, or raise `SettingsError` naming the first bad variable."""
+    try:
+        return Settings()
+    except ValidationError as exc:
+        error = exc.errors()[0]
+        variable = str(error["loc"][0]).upper() if error["loc"] else "settings"
+        message = str(error["msg"]).removeprefix("Value error, ")
+        raise SettingsError(f"invalid {variable}: {message}") from None

@@ -1,0 +1,1 @@
+"""The ``simuser`` command: simulated-user commands from ``sim``, platform commands from ``backend``."""

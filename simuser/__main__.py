@@ -1,0 +1,3 @@
+from simuser.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,201 @@
+"""Fixtures: a real ``python -m backend serve`` process per database (SQLite, PostgreSQL), reached over HTTP."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+import psycopg
+import pytest
+from psycopg import sql
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+POSTGRES_HOST, POSTGRES_PORT, POSTGRES_DATABASE = "127.0.0.1", 5432, "test"
+#: Small, so that the size tests send little; the CLI and server get it through MAX_UPLOAD_BYTES.
+TEST_MAX_UPLOAD_BYTES = 64 * 1024
+SERVER_START_TIMEOUT_S = 60.0
+#: Generous: every upload starts the device checker, and the machine may be busy.
+HTTP_TIMEOUT_S = 120.0
+
+BUTTON_XML = b"""<mujoco model="button">
+  <worldbody>
+    <body name="panel" pos="0 0 0.1">
+      <geom name="plate" type="box" size="0.05 0.05 0.01"/>
+      <body name="button">
+        <joint name="press" type="slide" axis="0 0 1" range="-0.01 0"/>
+        <geom name="cap" type="cylinder" size="0.01 0.005" pos="0 0 0.015"/>
+        <site name="target" pos="0 0 0.02" size="0.005"/>
+        <site name="rim" pos="0.01 0 0.02" size="0.002"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+#: Well-formed XML that MuJoCo does not compile: a box needs three half-sizes.
+UNCOMPILABLE_XML = b"""<mujoco model="broken">
+  <worldbody>
+    <body name="panel"><geom name="plate" type="box" size="0.05 0.05"/></body>
+  </worldbody>
+</mujoco>
+"""
+
+
+@dataclass(frozen=True)
+class Server:
+    """A running backend: its URL, data directory and the environment its CLI needs."""
+
+    base_url: str
+    data_dir: Path
+    env: dict[str, str]
+
+    @property
+    def artifacts_dir(self) -> Path:
+        return self.data_dir / "artifacts"
+
+    def cli(self, *args: str) -> subprocess.CompletedProcess[str]:
+        """``python -m backend ARGS`` against this server's database."""
+        return subprocess.run(
+            [sys.executable, "-m", "backend", *args],
+            cwd=REPO_ROOT,
+            env=self.env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+
+    def create_user(self, name: str) -> str:
+        """Create a user with the CLI and return their token."""
+        result = self.cli("users", "create", name)
+        assert result.returncode == 0, result.stderr
+        return result.stdout.strip().splitlines()[-1]
+
+    def client(self, token: str | None = None) -> httpx.Client:
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        return httpx.Client(base_url=self.base_url, headers=headers, timeout=HTTP_TIMEOUT_S)
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+def _connect_postgres_admin() -> tuple[psycopg.Connection, str]:
+    """A connection to the shared ``test`` database as the first role that gets in, and that role.
+
+    Skips (the reason shows in pytest's -ra summary) only when nothing listens on the port; a server that
+    refuses both roles is a failure.
+    """
+    try:
+        socket.create_connection((POSTGRES_HOST, POSTGRES_PORT), timeout=5).close()
+    except OSError as error:
+        pytest.skip(f"PostgreSQL at {POSTGRES_HOST}:{POSTGRES_PORT} is unreachable ({error})")
+    errors = []
+    for role in ("root", "postgres"):
+        try:
+            connection = psycopg.connect(
+                host=POSTGRES_HOST,
+                port=POSTGRES_PORT,
+                user=role,
+                dbname=POSTGRES_DATABASE,
+                autocommit=True,
+                connect_timeout=5,
+            )
+        except psycopg.OperationalError as error:
+            errors.append(f"{role}: {str(error).strip().splitlines()[0]}")
+        else:
+            return connection, role
+    pytest.fail(f"PostgreSQL at {POSTGRES_HOST}:{POSTGRES_PORT} let no role in: {'; '.join(errors)}")
+
+
+@pytest.fixture(scope="session", params=["sqlite", "postgresql"])
+def database_url(request: pytest.FixtureRequest) -> Iterator[str | None]:
+    """None for the default (SQLite in the data dir), or a PostgreSQL database made for this test session."""
+    if request.param == "sqlite":
+        yield None
+        return
+    admin, role = _connect_postgres_admin()
+    name = f"simuser_test_{uuid.uuid4().hex[:12]}"
+    admin.execute(sql.SQL("CREATE DATABASE {}").format(sql.Identifier(name)))
+    try:
+        yield f"postgresql+psycopg://{role}@{POSTGRES_HOST}:{POSTGRES_PORT}/{name}"
+    finally:
+        admin.execute(sql.SQL("DROP DATABASE IF EXISTS {} WITH (FORCE)").format(sql.Identifier(name)))
+        admin.close()
+
+
+def server_env(data_dir: Path, database_url: str | None, port: int) -> dict[str, str]:
+    """The environment of the server and its CLI: this data dir and database, the small test upload limit."""
+    env = {key: value for key, value in os.environ.items() if key not in ("DATABASE_URL", "REDIS_URL")}
+    env.update(SIMUSER_DATA_DIR=str(data_dir), PORT=str(port), MAX_UPLOAD_BYTES=str(TEST_MAX_UPLOAD_BYTES))
+    if database_url is not None:
+        env["DATABASE_URL"] = database_url
+    return env
+
+
+@pytest.fixture(scope="session")
+def server(database_url: str | None, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    """``python -m backend serve`` on a free port, once /healthz answers."""
+    data_dir = tmp_path_factory.mktemp("data")
+    port = _free_port()
+    env = server_env(data_dir, database_url, port)
+    running = Server(base_url=f"http://127.0.0.1:{port}", data_dir=data_dir, env=env)
+    log_path = tmp_path_factory.mktemp("logs") / "server.log"
+    with log_path.open("wb") as log:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "backend", "serve"],
+            cwd=REPO_ROOT,
+            env=running.env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
+    try:
+        deadline = time.monotonic() + SERVER_START_TIMEOUT_S
+        while True:
+            if process.poll() is not None:
+                pytest.fail(f"the server exited with {process.returncode}:\n{log_path.read_text()}")
+            try:
+                if httpx.get(f"{running.base_url}/healthz", timeout=2).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            if time.monotonic() > deadline:
+                pytest.fail(f"no answer from /healthz in {SERVER_START_TIMEOUT_S:g} s:\n{log_path.read_text()}")
+            time.sleep(0.2)
+        yield running
+    finally:
+        process.terminate()
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+@pytest.fixture(scope="session")
+def alice(server: Server) -> str:
+    """The token of a user who owns devices in these tests."""
+    return server.create_user("alice")
+
+
+@pytest.fixture(scope="session")
+def bob(server: Server) -> str:
+    """The token of another user, who must not see alice's devices."""
+    return server.create_user("bob")
+
+
+def stored_files(server: Server) -> set[Path]:
+    """Every file under the server's artifacts directory, temporary ones included."""
+    if not server.artifacts_dir.exists():
+        return set()
+    return {path for path in server.artifacts_dir.rglob("*") if path.is_file()}
