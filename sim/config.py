@@ -13,7 +13,7 @@ import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from sim.control import ControlConfig
 from sim.perception import VisionConfig
@@ -34,6 +34,8 @@ class PerceptionSettings:
     tactile: bool = False
     target: bool = True
     """Observe the target's position directly instead of seeing it."""
+    target_relative_to: Literal["eye", "fingertip"] = "eye"
+    """The target's position relative to the eye, or to the fingertip (hand and target seen together)."""
     stateful: bool = True
 
 

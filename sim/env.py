@@ -17,6 +17,7 @@ from sim.perception import (
     Proprioception,
     ProprioceptionConfig,
     Tactile,
+    TargetFrame,
     TargetPerception,
     Vision,
     VisionConfig,
@@ -74,7 +75,8 @@ class SimUserEnv(gym.Env):
         proprioception: include proprioception (``True``), or a ProprioceptionConfig.
         tactile: ``None`` for the task's default, or ``True``/``False``.
         target: observe the target's position relative to the eye and its radius directly
-            (``target`` entry) — the fast-learning stand-in for seeing it.
+            (``target`` entry) — the fast-learning stand-in for seeing it; ``target_relative_to``
+            is ``"eye"`` or ``"fingertip"``.
         stateful: include the task's stateful information.
         control: control mode, effort weight and motor noise.
         action_rate_hz: policy rate (paper: 20 Hz in training, 100 Hz in evaluation).
@@ -95,6 +97,7 @@ class SimUserEnv(gym.Env):
         proprioception: bool | ProprioceptionConfig = True,
         tactile: bool | None = None,
         target: bool = False,
+        target_relative_to: TargetFrame = "eye",
         stateful: bool = True,
         control: ControlConfig = ControlConfig(),
         action_rate_hz: float = 20.0,
@@ -141,7 +144,7 @@ class SimUserEnv(gym.Env):
         if with_tactile:
             self.perceptions.append(Tactile(self.model, BODY_PREFIX))
         if target:
-            self.perceptions.append(TargetPerception(self.model, self.task))
+            self.perceptions.append(TargetPerception(self.model, self.task, target_relative_to, BODY_PREFIX))
         if stateful:
             self.perceptions.append(StatefulInformation(self.task))
         if not self.perceptions:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Literal, Protocol
 
 import mujoco
 import numpy as np
@@ -198,18 +198,25 @@ class Tactile:
         pass
 
 
+TargetFrame = Literal["eye", "fingertip"]
+
+
 class TargetPerception:
-    """The current target as the eye would judge it: centre relative to the eye (m, world axes)
-    and radius (m). A stand-in for vision that learns much faster."""
+    """The current target as the eye would judge it: its centre (m, world axes) relative to the eye
+    or to the fingertip — what one sees of hand and target together — and its radius (m).
+    A stand-in for vision that learns much faster."""
 
     key = "target"
 
-    def __init__(self, model: mujoco.MjModel, task: object):
+    def __init__(self, model: mujoco.MjModel, task: object, relative_to: TargetFrame, prefix: str):
         if not hasattr(task, "target_position") or not hasattr(task, "target_radius_m"):
             raise ValueError(f"{type(task).__name__} has no target to perceive; drop the target perception")
+        if relative_to not in ("eye", "fingertip"):
+            raise ValueError(f"target perception is relative to 'eye' or 'fingertip', not {relative_to!r}")
         self._task = task
         # The eye hangs from the world body, so its local position is its world position.
         self._eye = model.cam_pos[model.camera(EYE_CAMERA).id].copy()
+        self._fingertip = model.site(prefix + FINGERTIP_SITE).id if relative_to == "fingertip" else None
 
     def space(self) -> spaces.Box:
         return spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
@@ -220,7 +227,8 @@ class TargetPerception:
     def observe(self, model: mujoco.MjModel, physics: Physics) -> np.ndarray:
         task = self._task
         out = np.empty(4, dtype=np.float32)
-        out[:3] = task.target_position - self._eye
+        origin = self._eye if self._fingertip is None else physics.state.site_xpos[self._fingertip]
+        out[:3] = task.target_position - origin
         out[3] = task.target_radius_m
         return out
 

@@ -58,6 +58,7 @@ def make_env(config: RunConfig, action_rate_hz: float | None = None, task_params
         proprioception=perception.proprioception,
         tactile=perception.tactile,
         target=perception.target,
+        target_relative_to=perception.target_relative_to,
         stateful=perception.stateful,
         control=config.control,
         action_rate_hz=action_rate_hz or config.action_rate_hz,

@@ -160,3 +160,15 @@ def test_every_task_is_registered_and_import_sim_stays_light():
     assert set(ENV_IDS) == set(TASKS)
     code = "import sys, sim; print('mujoco' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("relative_to", ["eye", "fingertip"])
+def test_target_perception_reports_the_target_offset_and_radius(relative_to):
+    env = SimUserEnv(vision=False, target=True, target_relative_to=relative_to)
+    obs, _ = env.reset(seed=2)
+    origin = env.data.cam("eye").xpos if relative_to == "eye" else env.data.site_xpos[env._fingertip]
+    np.testing.assert_allclose(obs["target"][:3], env.task.target_position - origin, atol=1e-6)
+    assert obs["target"][3] == pytest.approx(env.task.target_radius_m)
+    obs, *_ = env.step(np.ones(26, dtype=np.float32))
+    origin = env.data.cam("eye").xpos if relative_to == "eye" else env.data.site_xpos[env._fingertip]
+    np.testing.assert_allclose(obs["target"][:3], env.task.target_position - origin, atol=1e-6)
