@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml scripts/setup.sh
 lint: setup
 	$(PYTHON) -m ruff check .
 	$(PYTHON) -m ruff format --check .
-	$(PYTHON) -m mypy sim backend simuser
+	$(PYTHON) -m mypy sim backend worker simuser
 
 test: lint
 	$(PYTHON) -m pytest

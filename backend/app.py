@@ -15,11 +15,14 @@ from backend.db import create_db_engine, create_session_factory
 from backend.services.devices import upload_limit_message
 from backend.settings import Settings
 from backend.storage import ArtifactStore
+from worker.app import create_celery
 
 
 def create_app(settings: Settings) -> FastAPI:
-    """The simuser API for ``settings``: its own engine, sessions and artifact store; OpenAPI at /openapi.json."""
+    """The simuser API for ``settings``: its own engine, sessions, artifact store and job queue; OpenAPI at
+    /openapi.json."""
     engine = create_db_engine(settings)
+    queue = create_celery(settings)
     context = AppContext(
         settings=settings,
         engine=engine,
@@ -30,6 +33,7 @@ def create_app(settings: Settings) -> FastAPI:
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
         yield
+        queue.close()
         engine.dispose()
 
     app = FastAPI(
@@ -39,6 +43,7 @@ def create_app(settings: Settings) -> FastAPI:
         lifespan=lifespan,
     )
     app.state.context = context
+    app.state.queue = queue
     app.add_middleware(
         BodySizeLimit,
         max_body_bytes=settings.max_upload_bytes + MULTIPART_OVERHEAD_BYTES,

@@ -16,6 +16,9 @@ MAX_UPLOAD_BYTES_CAP = 50 * MEBIBYTE
 _POSTGRES_ALIASES = ("postgres://", "postgresql://")
 _SUPPORTED_DATABASE_PREFIXES = ("sqlite:///", "postgresql+psycopg://")
 _REDIS_PREFIXES = ("redis://", "rediss://", "unix://")
+#: The queues a worker may consume: CPU machines take ``cpu`` (where jobs go by default), GPU machines ``gpu``.
+WORKER_QUEUE_NAMES = ("cpu", "gpu")
+_HOUR_S = 3600.0
 
 
 class SettingsError(ValueError):
@@ -37,6 +40,30 @@ class Settings(BaseSettings):
         default=60.0, gt=0, le=600, description="Wall-clock limit for checking one upload."
     )
     port: int = Field(default=8000, ge=1, le=65535, description="TCP port of `python -m backend serve` on 127.0.0.1.")
+    redis_key_prefix: str = Field(
+        default="simuser:", max_length=64, description="Prefix of every queue key, so that deployments share a Redis."
+    )
+    job_config_check_timeout_s: float = Field(
+        default=60.0, gt=0, le=600, description="Wall-clock limit for checking one training config."
+    )
+    job_soft_time_limit_s: float = Field(
+        default=72 * _HOUR_S, gt=0, description="A job still running after this fails, its checkpoint written."
+    )
+    job_hard_time_limit_s: float = Field(
+        default=72 * _HOUR_S + 600, gt=0, description="The worker kills a job still running after this."
+    )
+    job_max_attempts: int = Field(
+        default=3, ge=1, le=100, description="Starts of one job (its worker was lost each time) before it fails."
+    )
+    job_heartbeat_s: float = Field(
+        default=2.0, gt=0, le=60, description="How often a running job saves its progress and looks for a cancel."
+    )
+    job_lost_after_s: float = Field(
+        default=120.0, gt=0, description="A running job silent for this long has lost its worker and is requeued."
+    )
+    worker_queues: str = Field(
+        default="cpu", description="Comma-separated queues `python -m worker` consumes: cpu, gpu or both."
+    )
 
     @field_validator("simuser_data_dir", mode="before")
     @classmethod
@@ -75,6 +102,24 @@ class Settings(BaseSettings):
             raise ValueError("must start with redis://, rediss:// or unix://")
         return value or None
 
+    @field_validator("worker_queues")
+    @classmethod
+    def _known_queues(cls, value: str) -> str:
+        queues = [queue.strip() for queue in value.split(",") if queue.strip()]
+        unknown = sorted(set(queues) - set(WORKER_QUEUE_NAMES))
+        if not queues or unknown:
+            raise ValueError(f"must name queues among {', '.join(WORKER_QUEUE_NAMES)}, comma-separated")
+        return ",".join(dict.fromkeys(queues))
+
+    @model_validator(mode="after")
+    def _time_limits_in_order(self) -> Self:
+        # The hard limit is the backstop for a job that ignores the soft one; the heartbeat must beat the lease.
+        if self.job_hard_time_limit_s <= self.job_soft_time_limit_s:
+            raise ValueError("JOB_HARD_TIME_LIMIT_S must be greater than JOB_SOFT_TIME_LIMIT_S")
+        if self.job_lost_after_s < 3 * self.job_heartbeat_s:
+            raise ValueError("JOB_LOST_AFTER_S must be at least three heartbeats (3 * JOB_HEARTBEAT_S)")
+        return self
+
     @model_validator(mode="after")
     def _default_database_in_data_dir(self) -> Self:
         if not self.database_url:
@@ -86,6 +131,11 @@ class Settings(BaseSettings):
     def artifacts_dir(self) -> Path:
         """Where uploaded devices and job outputs are stored."""
         return self.simuser_data_dir / "artifacts"
+
+    @property
+    def worker_queue_names(self) -> tuple[str, ...]:
+        """`worker_queues` as a tuple."""
+        return tuple(self.worker_queues.split(","))
 
 
 def load_settings() -> Settings:

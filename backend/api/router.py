@@ -2,7 +2,8 @@
 
 from fastapi import APIRouter
 
-from backend.api.routes import devices
+from backend.api.routes import devices, jobs
 
 api_router = APIRouter(prefix="/api/v1")
 api_router.include_router(devices.router)
+api_router.include_router(jobs.router)

@@ -1,0 +1,183 @@
+"""``/api/v1/jobs``: submit, list, read and cancel the current user's jobs, and download evaluation results."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, cast
+from uuid import UUID
+
+from celery import Celery
+from fastapi import APIRouter, Body, Depends, HTTPException, Path, Query, Request, status
+from fastapi.responses import FileResponse
+
+from backend.api.deps import CurrentUser, SessionDep, SettingsDep
+from backend.models import JobKind
+from backend.schemas import ErrorOut, EvaluateJobIn, JobIn, JobOut, JobPage, JobState, TrainJobIn
+from backend.services import jobs
+from backend.services.jobs import (
+    JobCheckFailed,
+    JobFinished,
+    JobNotFound,
+    JobRejected,
+    QueueUnavailable,
+    ResultNotFound,
+    ResultsNotReady,
+)
+
+router = APIRouter(prefix="/jobs", tags=["jobs"])
+
+_NOT_FOUND: dict[int | str, dict[str, Any]] = {404: {"model": ErrorOut, "description": "No such job in your account."}}
+_RESULT_ERRORS: dict[int | str, dict[str, Any]] = {
+    404: {"model": ErrorOut, "description": "No such job of yours, or no such result (training jobs have none)."},
+    409: {"model": ErrorOut, "description": "The job has not succeeded (yet); the detail says where it is."},
+}
+_PLOT_NAME = r"^[A-Za-z0-9_-]{1,64}$"
+
+
+def get_queue(request: Request) -> Celery:
+    """The app's Celery app, which enqueues jobs."""
+    return cast(Celery, request.app.state.queue)
+
+
+QueueDep = Annotated[Celery, Depends(get_queue)]
+
+
+@router.post(
+    "",
+    status_code=status.HTTP_202_ACCEPTED,
+    responses={
+        422: {"description": "The config or task is not usable (the detail says why), or the body is malformed."},
+        503: {"model": ErrorOut, "description": "The config could not be checked, or the queue is unreachable."},
+    },
+)
+def submit_job(
+    job: Annotated[JobIn, Body(description="What to run: kind 'train' with a run config, or 'evaluate'.")],
+    session: SessionDep,
+    queue: QueueDep,
+    settings: SettingsDep,
+    user: CurrentUser,
+) -> JobOut:
+    """Queue a training or evaluation job; poll it with `GET /api/v1/jobs/{id}`."""
+    try:
+        if isinstance(job, TrainJobIn):
+            submitted = jobs.submit_train_job(
+                session, queue, owner_id=user.id, task=job.task, check_timeout_s=settings.job_config_check_timeout_s
+            )
+        else:
+            assert isinstance(job, EvaluateJobIn)
+            submitted = jobs.submit_evaluate_job(session, queue, owner_id=user.id, task=job.task)
+    except JobRejected as error:
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from error
+    except JobCheckFailed as error:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, f"{error}; nothing was queued") from error
+    except QueueUnavailable as error:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, f"{error}; try again later") from error
+    return JobOut.model_validate(submitted)
+
+
+@router.get("")
+def list_jobs(
+    session: SessionDep,
+    user: CurrentUser,
+    job_status: Annotated[JobState | None, Query(alias="status", description="Only jobs with this status.")] = None,
+    kind: Annotated[JobKind | None, Query(description="Only jobs of this kind.")] = None,
+    limit: Annotated[int, Query(ge=1, le=200)] = 50,
+    offset: Annotated[int, Query(ge=0)] = 0,
+) -> JobPage:
+    """The current user's jobs, newest first, a page at a time."""
+    items, total = jobs.list_jobs(session, user.id, status=job_status, kind=kind, limit=limit, offset=offset)
+    return JobPage(items=[JobOut.model_validate(job) for job in items], total=total, limit=limit, offset=offset)
+
+
+@router.get("/{job_id}", responses=_NOT_FOUND)
+def get_job(job_id: UUID, session: SessionDep, user: CurrentUser) -> JobOut:
+    """One of the current user's jobs, with its latest progress."""
+    try:
+        return JobOut.model_validate(jobs.get_job(session, user.id, str(job_id)))
+    except JobNotFound as error:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, str(error)) from error
+
+
+@router.post(
+    "/{job_id}/cancel",
+    responses={**_NOT_FOUND, 409: {"model": ErrorOut, "description": "The job has succeeded or failed already."}},
+)
+def cancel_job(job_id: UUID, session: SessionDep, user: CurrentUser) -> JobOut:
+    """Cancel a queued job (cancelled at once) or a running one (cancelling until its worker stops, within seconds;
+    a training keeps its checkpoint)."""
+    try:
+        return JobOut.model_validate(jobs.cancel_job(session, user.id, str(job_id)))
+    except JobNotFound as error:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, str(error)) from error
+    except JobFinished as error:
+        raise HTTPException(status.HTTP_409_CONFLICT, str(error)) from error
+
+
+def _result_response(
+    session: SessionDep,
+    settings: SettingsDep,
+    user: CurrentUser,
+    job_id: UUID,
+    name: str,
+    media_type: str,
+    download: bool = True,
+) -> FileResponse:
+    try:
+        path = jobs.result_file(session, settings.artifacts_dir, user.id, str(job_id), name)
+    except (JobNotFound, ResultNotFound) as error:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, str(error)) from error
+    except ResultsNotReady as error:
+        raise HTTPException(status.HTTP_409_CONFLICT, str(error)) from error
+    # Files meant for other programs come as attachments under their own names.
+    return FileResponse(path, media_type=media_type, filename=path.name if download else None)
+
+
+@router.get(
+    "/{job_id}/summary",
+    responses={**_RESULT_ERRORS, 200: {"content": {"application/json": {}}, "description": "summary.json"}},
+    response_class=FileResponse,
+)
+def get_summary(job_id: UUID, session: SessionDep, settings: SettingsDep, user: CurrentUser) -> FileResponse:
+    """An evaluation's summary: success rate, trial and movement times, Fitts fit, throughput, effort."""
+    return _result_response(session, settings, user, job_id, "summary", "application/json", download=False)
+
+
+@router.get(
+    "/{job_id}/trials.csv",
+    responses={**_RESULT_ERRORS, 200: {"content": {"text/csv": {}}, "description": "One row per trial."}},
+    response_class=FileResponse,
+)
+def get_trials(job_id: UUID, session: SessionDep, settings: SettingsDep, user: CurrentUser) -> FileResponse:
+    """An evaluation's trials, one row each (columns as `sim.evaluation` documents them)."""
+    return _result_response(session, settings, user, job_id, "trials.csv", "text/csv")
+
+
+@router.get(
+    "/{job_id}/trajectories",
+    responses={**_RESULT_ERRORS, 200: {"content": {"application/octet-stream": {}}, "description": "An .npz file."}},
+    response_class=FileResponse,
+)
+def get_trajectories(job_id: UUID, session: SessionDep, settings: SettingsDep, user: CurrentUser) -> FileResponse:
+    """An evaluation's per-step trajectories (NumPy .npz: qpos, joint angles, fingertip, activations, ...)."""
+    return _result_response(session, settings, user, job_id, "trajectories", "application/octet-stream")
+
+
+@router.get(
+    "/{job_id}/plots/{name}.svg",
+    responses={**_RESULT_ERRORS, 200: {"content": {"image/svg+xml": {}}, "description": "The plot."}},
+    response_class=FileResponse,
+)
+def get_plot(
+    job_id: UUID,
+    name: Annotated[str, Path(pattern=_PLOT_NAME, description="A plot the evaluation drew, e.g. fitts.")],
+    session: SessionDep,
+    settings: SettingsDep,
+    user: CurrentUser,
+) -> FileResponse:
+    """One of an evaluation's plots, as SVG."""
+    try:
+        path = jobs.plot_file(session, settings.artifacts_dir, user.id, str(job_id), name)
+    except (JobNotFound, ResultNotFound) as error:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, str(error)) from error
+    except ResultsNotReady as error:
+        raise HTTPException(status.HTTP_409_CONFLICT, str(error)) from error
+    return FileResponse(path, media_type="image/svg+xml")

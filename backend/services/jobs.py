@@ -1,0 +1,218 @@
+"""Jobs: submitted (checked, committed, then enqueued), listed, cancelled, and their results found.
+
+A training config is checked by ``python -m worker.check_config`` in a child process, which runs `sim.config`
+(the one definition of a config) without bringing MuJoCo into the server; the job stores the resolved
+config it prints. The worker checks it again when it runs the job.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import signal
+import subprocess
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from celery import Celery
+from sqlalchemy import func, select, update
+from sqlalchemy.orm import Session
+
+from backend.models import Job, JobKind, JobStatus, utc_now
+from backend.schemas import EvaluateTaskIn, JobState
+from backend.services.devices import CHECKER_ERROR_PREFIX
+from worker.app import enqueue_job
+from worker.files import SUMMARY, TRAJECTORIES, TRIALS, JobFiles
+
+logger = logging.getLogger(__name__)
+
+#: The result files of an evaluation job, by the name the API serves them under.
+RESULT_FILES = {"summary": SUMMARY, "trials.csv": TRIALS, "trajectories": TRAJECTORIES}
+_FINISHED = (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
+
+
+class JobNotFound(LookupError):
+    """No job with that id belongs to the user."""
+
+
+class JobRejected(ValueError):
+    """The job cannot run as asked (a bad config, an unusable user); the message says why in one line."""
+
+
+class JobCheckFailed(RuntimeError):
+    """The config checker itself failed, so the config was not judged."""
+
+
+class QueueUnavailable(RuntimeError):
+    """The job was stored but the queue did not take it; it is marked failed."""
+
+
+class JobFinished(ValueError):
+    """The job has ended already, so it cannot be cancelled."""
+
+
+class ResultsNotReady(ValueError):
+    """The job has not succeeded, so it has no results yet (or will have none)."""
+
+
+class ResultNotFound(LookupError):
+    """The job has no such result file."""
+
+
+def check_train_config(task: dict[str, Any], *, timeout_s: float) -> dict[str, Any]:
+    """The resolved config of ``task``, as ``python -m worker.check_config`` prints it.
+
+    Raises `JobRejected` with the checker's message for a bad config, `JobCheckFailed` when the checker
+    gives no verdict within ``timeout_s``.
+    """
+    # Its own session, so that a timeout kills the checker together with anything it starts.
+    with subprocess.Popen(
+        [sys.executable, "-m", "worker.check_config"],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    ) as checker:
+        try:
+            stdout, stderr = checker.communicate(json.dumps(task).encode(), timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            os.killpg(checker.pid, signal.SIGKILL)
+            checker.communicate()
+            raise JobCheckFailed(f"the config check did not finish within {timeout_s:g} s") from None
+    errors = stderr.decode(errors="replace").strip().splitlines()
+    # Both of simuser's checkers report a rejection the same way.
+    if checker.returncode == 1 and errors and errors[-1].startswith(CHECKER_ERROR_PREFIX):
+        raise JobRejected(errors[-1].removeprefix(CHECKER_ERROR_PREFIX))
+    if checker.returncode != 0:
+        logger.error("config checker exited with %s: %s", checker.returncode, "\n".join(errors[-20:]))
+        raise JobCheckFailed(f"the config checker failed (exit status {checker.returncode})")
+    try:
+        resolved = json.loads(stdout)
+    except json.JSONDecodeError:
+        resolved = None
+    if not isinstance(resolved, dict):
+        raise JobCheckFailed("the config checker printed an unexpected config")
+    return resolved
+
+
+def submit_train_job(
+    session: Session, queue: Celery, *, owner_id: int, task: dict[str, Any], check_timeout_s: float
+) -> Job:
+    """Check a training config, store the job with the resolved config, commit, then enqueue it."""
+    config = check_train_config(task, timeout_s=check_timeout_s)
+    return _submit(session, queue, Job(owner_id=owner_id, kind=JobKind.TRAIN.value, config=config))
+
+
+def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task: EvaluateTaskIn) -> Job:
+    """Store an evaluation of a shipped user or of one of the owner's succeeded training jobs, then enqueue it."""
+    source_id = task.training_job_id
+    if source_id is not None:
+        source = session.get(Job, source_id)
+        if source is None or source.owner_id != owner_id or source.kind != JobKind.TRAIN:
+            raise JobRejected(f"no training job {source_id} in your account")
+        if source.status != JobStatus.SUCCEEDED:
+            raise JobRejected(f"training job {source_id} is {source.status}; evaluate it once it has succeeded")
+    job = Job(owner_id=owner_id, kind=JobKind.EVALUATE.value, config=task.model_dump(mode="json"))
+    return _submit(session, queue, job)
+
+
+def _submit(session: Session, queue: Celery, job: Job) -> Job:
+    session.add(job)
+    session.commit()
+    try:
+        enqueue_job(queue, job.id)
+    except Exception as error:
+        logger.exception("could not enqueue job %s", job.id)
+        job.status, job.finished_at = JobStatus.FAILED.value, utc_now()
+        job.error = "the job queue did not take the job; submit it again"
+        session.commit()
+        raise QueueUnavailable(f"the job queue is unreachable ({type(error).__name__})") from error
+    return job
+
+
+def list_jobs(
+    session: Session,
+    owner_id: int,
+    *,
+    status: JobState | None = None,
+    kind: JobKind | None = None,
+    limit: int,
+    offset: int,
+) -> tuple[Sequence[Job], int]:
+    """One page of the owner's jobs, newest first, and how many match in all."""
+    matching = select(Job).where(Job.owner_id == owner_id)
+    if status is JobState.CANCELLING:
+        matching = matching.where((Job.status == JobStatus.CANCELLED.value) & Job.finished_at.is_(None))
+    elif status is JobState.CANCELLED:
+        matching = matching.where((Job.status == JobStatus.CANCELLED.value) & Job.finished_at.is_not(None))
+    elif status is not None:
+        matching = matching.where(Job.status == status.value)
+    if kind is not None:
+        matching = matching.where(Job.kind == kind.value)
+    total = session.scalar(select(func.count()).select_from(matching.subquery())) or 0
+    page = matching.order_by(Job.created_at.desc(), Job.id.desc()).limit(limit).offset(offset)
+    return session.scalars(page).all(), total
+
+
+def get_job(session: Session, owner_id: int, job_id: str) -> Job:
+    """The job ``job_id`` if ``owner_id`` owns it; another user's job is reported as missing."""
+    job = session.get(Job, job_id)
+    if job is None or job.owner_id != owner_id:
+        raise JobNotFound(f"no job {job_id} in your account")
+    return job
+
+
+def cancel_job(session: Session, owner_id: int, job_id: str) -> Job:
+    """Cancel a queued job (it is finished at once) or a running one (it is cancelling until its worker stops).
+
+    The worker finds the cancel on its next heartbeat, stops (a training writes a checkpoint), and sets
+    ``finished_at`` with its final progress.
+    """
+    job = get_job(session, owner_id, job_id)
+    while job.status not in _FINISHED:
+        # Conditional on the status just read, so that a job the worker finished meanwhile stays finished.
+        finished_at = utc_now() if job.status == JobStatus.QUEUED else None
+        session.execute(
+            update(Job)
+            .where((Job.id == job.id) & (Job.status == job.status))
+            .values(status=JobStatus.CANCELLED.value, finished_at=finished_at)
+            .execution_options(synchronize_session=False)
+        )
+        session.commit()
+        session.refresh(job)
+    if job.status != JobStatus.CANCELLED:
+        raise JobFinished(f"job {job_id} has {job.status} already; only queued or running jobs can be cancelled")
+    return job
+
+
+def _results(session: Session, artifacts_dir: Path, owner_id: int, job_id: str) -> JobFiles:
+    job = get_job(session, owner_id, job_id)
+    if job.kind != JobKind.EVALUATE:
+        raise ResultNotFound(
+            f"job {job_id} is a training job; evaluate it with a job of kind 'evaluate' and task.user = its id"
+        )
+    if job.status != JobStatus.SUCCEEDED:
+        reason = f" ({job.error})" if job.status == JobStatus.FAILED and job.error else ""
+        raise ResultsNotReady(f"job {job_id} is {job.status}{reason}; its results exist once it has succeeded")
+    return JobFiles.of(artifacts_dir, job.id)
+
+
+def result_file(session: Session, artifacts_dir: Path, owner_id: int, job_id: str, name: str) -> Path:
+    """The result file ``name`` (a key of `RESULT_FILES`) of the owner's succeeded evaluation job."""
+    path = _results(session, artifacts_dir, owner_id, job_id).result(RESULT_FILES[name])
+    if not path.is_file():
+        raise ResultNotFound(f"job {job_id} has no {name}")
+    return path
+
+
+def plot_file(session: Session, artifacts_dir: Path, owner_id: int, job_id: str, name: str) -> Path:
+    """The SVG plot ``name`` of the owner's succeeded evaluation job, if the evaluation drew it."""
+    files = _results(session, artifacts_dir, owner_id, job_id)
+    available = files.plot_names()
+    if name not in available:
+        listed = ", ".join(available) if available else "none (too few trials to fit)"
+        raise ResultNotFound(f"job {job_id} has no plot {name!r}; its plots: {listed}")
+    return files.plot(name)

@@ -1,0 +1,204 @@
+"""The task ``run_job(job_id)``: load the job, run it with `sim`, keep its row up to date.
+
+A delivery runs the job only if it can claim it (`worker.jobs.claim_job`), so duplicates and cancelled or
+finished jobs are left alone. While it runs, a heartbeat thread saves the progress every
+``job_heartbeat_s`` and watches the row: a cancel (or losing the job to a requeue) sets the training's stop
+flag, and training stops at its next step with a checkpoint written.
+"""
+
+from __future__ import annotations
+
+import logging
+import shutil
+import threading
+from pathlib import Path
+from types import TracebackType
+from typing import Any, cast
+
+from celery import Task, shared_task
+from celery.exceptions import SoftTimeLimitExceeded, TimeLimitExceeded
+from sqlalchemy.exc import OperationalError, SQLAlchemyError
+from sqlalchemy.orm import Session, sessionmaker
+
+from backend.models import Job, JobKind, JobStatus
+from sim.config import ConfigError, RunConfig, from_mapping
+from sim.evaluation import SHIPPED_USERS, evaluate, shipped_users
+from sim.training import Progress, latest_checkpoint, train
+from worker.app import RUN_JOB, WorkerApp
+from worker.files import JobFiles
+from worker.jobs import Claim, Standing, claim_job, fail_if_running, finish, heartbeat, one_line
+
+logger = logging.getLogger(__name__)
+
+#: How an evaluation names its user: a shipped one, or (a job id) a training job of the same owner.
+SHIPPED_PREFIX = "shipped:"
+
+
+class JobError(ValueError):
+    """The job cannot run as asked; the message is its one-line reason."""
+
+
+class JobTask(Task):
+    """Fails the job when the pool kills it at the hard time limit (Celery calls this in the main process)."""
+
+    def on_failure(self, exc: BaseException, task_id: str, args: Any, kwargs: Any, einfo: Any) -> None:
+        if isinstance(exc, TimeLimitExceeded) and args:
+            app = cast(WorkerApp, self.app)
+            limit_s = app.settings.job_hard_time_limit_s
+            with app.session_factory()() as session:
+                fail_if_running(session, str(args[0]), f"killed at the hard time limit of {limit_s:g} s")
+
+
+class Heartbeat:
+    """A thread that saves the latest progress every ``interval_s`` and sets ``stop`` when the job is lost.
+
+    The training hook only records progress in memory: rollouts with vision take minutes, and an
+    evaluation reports nothing until it ends, yet the row must show the worker alive every few seconds.
+    """
+
+    def __init__(self, sessions: sessionmaker[Session], claim: Claim, interval_s: float) -> None:
+        self.sessions = sessions
+        self.claim = claim
+        self.interval_s = interval_s
+        self.stop = threading.Event()
+        self.standing = Standing.HELD
+        self._progress = dict(claim.progress)
+        self._lock = threading.Lock()
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._beat, name=f"heartbeat-{claim.job_id}", daemon=True)
+
+    def record(self, **fields: Any) -> None:
+        """Merge ``fields`` into the progress the next beat saves."""
+        with self._lock:
+            self._progress.update(fields)
+
+    def record_training(self, progress: Progress) -> None:
+        """`sim.training.train`'s progress hook."""
+        self.record(
+            steps_done=progress.steps_done,
+            total_steps=progress.total_steps,
+            steps_per_s=round(progress.steps_per_s, 1),
+            eta_s=round(progress.eta_s, 1),
+            metrics=progress.metrics,
+        )
+
+    def progress(self) -> dict[str, Any]:
+        """The latest progress."""
+        with self._lock:
+            return dict(self._progress)
+
+    def _beat(self) -> None:
+        while not self._done.wait(self.interval_s):
+            try:
+                with self.sessions() as session:
+                    standing = heartbeat(session, self.claim, self.progress())
+            except SQLAlchemyError as error:
+                logger.warning("job %s: heartbeat failed (%s); trying again", self.claim.job_id, one_line(error))
+                continue
+            if standing is not Standing.HELD:
+                logger.info("job %s is %s; stopping it", self.claim.job_id, standing.value)
+                self.standing = standing
+                self.stop.set()
+                return
+
+    def __enter__(self) -> Heartbeat:
+        self._thread.start()
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, traceback: TracebackType | None
+    ) -> None:
+        self._done.set()
+        self._thread.join()
+
+
+@shared_task(
+    name=RUN_JOB,
+    bind=True,
+    base=JobTask,
+    # The database was unreachable before the job was claimed or after it ended: try the delivery again.
+    autoretry_for=(OperationalError,),
+    retry_backoff=True,
+    max_retries=5,
+)
+def run_job(self: JobTask, job_id: str) -> None:
+    """Run the job ``job_id`` if it is queued; anything else about it is left as it is."""
+    app = cast(WorkerApp, self.app)
+    sessions = app.session_factory()
+    with sessions() as session:
+        claim = claim_job(session, job_id, worker=self.request.hostname or "worker")
+    if claim is None:
+        return
+    logger.info("job %s (%s): attempt %d", claim.job_id, claim.kind, claim.attempt)
+    files = JobFiles.of(app.settings.artifacts_dir, claim.job_id)
+    status, error = JobStatus.SUCCEEDED, None
+    soft_limit_s = app.settings.job_soft_time_limit_s
+    with Heartbeat(sessions, claim, app.settings.job_heartbeat_s) as beat:
+        try:
+            if claim.kind == JobKind.TRAIN:
+                _train(claim, files, beat)
+            else:
+                _evaluate(claim, files, beat, sessions, app.settings.artifacts_dir)
+        except SoftTimeLimitExceeded:
+            status, error = JobStatus.FAILED, f"ran past the soft time limit of {soft_limit_s:g} s"
+        except (ConfigError, JobError) as raised:
+            status, error = JobStatus.FAILED, one_line(raised)
+        except Exception as raised:
+            logger.exception("job %s failed", claim.job_id)
+            status, error = JobStatus.FAILED, f"{type(raised).__name__}: {one_line(raised)}"
+    if beat.standing is Standing.LOST:
+        logger.warning("job %s was requeued while this worker ran it; leaving it to the new start", claim.job_id)
+        return
+    with sessions() as session:
+        ended = finish(session, claim, status, beat.progress(), error)
+    logger.info("job %s ended %s%s", claim.job_id, ended, f": {error}" if error else "")
+
+
+def _train(claim: Claim, files: JobFiles, beat: Heartbeat) -> None:
+    """Train into the job's run folder, resuming from its last checkpoint when an earlier start left one."""
+    config = from_mapping(RunConfig, claim.config)
+    checkpoint = latest_checkpoint(files.run_dir)
+    if checkpoint is None and files.run_dir.exists():
+        # An earlier start died before its first checkpoint: nothing to keep.
+        shutil.rmtree(files.run_dir)
+    resumed_from = checkpoint[0] if checkpoint is not None else None
+    beat.record(steps_done=resumed_from or 0, total_steps=config.training.total_steps, resumed_from_step=resumed_from)
+    result = train(config, files.run_dir, resume=checkpoint is not None, hooks=[beat.record_training], stop=beat.stop)
+    beat.record(steps_done=result.steps_done)
+
+
+def _evaluate(
+    claim: Claim, files: JobFiles, beat: Heartbeat, sessions: sessionmaker[Session], artifacts_dir: Path
+) -> None:
+    """Evaluate the named user into the job's results folder."""
+    task = claim.config
+    user = _user_folder(str(task["user"]), claim.owner_id, sessions, artifacts_dir)
+    if files.results_dir.exists():
+        shutil.rmtree(files.results_dir)
+    summary = evaluate(
+        user,
+        files.results_dir,
+        episodes=int(task["episodes"]),
+        rate_hz=float(task["rate_hz"]),
+        variant=task.get("variant"),
+        seed=int(task.get("seed", 0)),
+    )
+    beat.record(trials=summary["trials"], success_rate=summary["success_rate"])
+
+
+def _user_folder(user: str, owner_id: int, sessions: sessionmaker[Session], artifacts_dir: Path) -> Path:
+    """The folder of ``shipped:<name>`` or of the owner's succeeded training job with that id."""
+    if user.startswith(SHIPPED_PREFIX):
+        name = user.removeprefix(SHIPPED_PREFIX)
+        available = shipped_users()
+        if name not in available:
+            listed = ", ".join(available) if available else "none are installed"
+            raise JobError(f"no shipped user {name!r}; shipped users: {listed}")
+        return SHIPPED_USERS / name
+    with sessions() as session:
+        source = session.get(Job, user)
+        if source is None or source.owner_id != owner_id or source.kind != JobKind.TRAIN:
+            raise JobError(f"no training job {user} in this account")
+        if source.status != JobStatus.SUCCEEDED:
+            raise JobError(f"training job {user} is {source.status}, not succeeded")
+    return JobFiles.of(artifacts_dir, user).run_dir
