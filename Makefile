@@ -19,7 +19,7 @@ test: lint
 	$(PYTHON) -m pytest
 
 run: setup
-	$(VENV)/bin/simuser bench
+	VENV=$(VENV) bash scripts/run.sh
 
 bench: setup
 	$(VENV)/bin/simuser bench
