@@ -13,7 +13,6 @@ from backend.services.users import InvalidUserName, UserNameTaken, create_user
 from backend.settings import Settings, SettingsError, load_settings
 
 #: The address `serve` listens on; expose it through a reverse proxy, not directly.
-SERVE_HOST = "127.0.0.1"
 
 
 def _serve(settings: Settings, _args: argparse.Namespace) -> None:
@@ -23,7 +22,7 @@ def _serve(settings: Settings, _args: argparse.Namespace) -> None:
     from backend.app import create_app
 
     upgrade_database(settings)
-    uvicorn.run(create_app(settings), host=SERVE_HOST, port=settings.port)
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port)
 
 
 def _create_user(settings: Settings, args: argparse.Namespace) -> None:
@@ -49,7 +48,7 @@ def _parser() -> argparse.ArgumentParser:
         description="simuser server. Settings come from the environment: SIMUSER_DATA_DIR, DATABASE_URL, PORT, ...",
     )
     commands = parser.add_subparsers(required=True, metavar="COMMAND")
-    serve = commands.add_parser("serve", help=f"run the API on {SERVE_HOST}:$PORT (migrates the database first)")
+    serve = commands.add_parser("serve", help="run the API on $HOST:$PORT (127.0.0.1:8000); migrates the database")
     serve.set_defaults(run=_serve)
     users = commands.add_parser("users", help="manage users").add_subparsers(required=True, metavar="ACTION")
     create = users.add_parser("create", help="create a user; prints their API token on the last line")

@@ -39,7 +39,11 @@ class Settings(BaseSettings):
     device_validation_timeout_s: float = Field(
         default=60.0, gt=0, le=600, description="Wall-clock limit for checking one upload."
     )
-    port: int = Field(default=8000, ge=1, le=65535, description="TCP port of `python -m backend serve` on 127.0.0.1.")
+    port: int = Field(default=8000, ge=1, le=65535, description="TCP port of `simuser serve`.")
+    host: str = Field(
+        default="127.0.0.1",
+        description="Address `simuser serve` binds; 0.0.0.0 only in a container published on loopback.",
+    )
     redis_key_prefix: str = Field(
         default="simuser:", max_length=64, description="Prefix of every queue key, so that deployments share a Redis."
     )
