@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from sim.rendering import RenderingUnavailable
@@ -35,9 +37,16 @@ def _train(args: argparse.Namespace) -> None:
     from sim.training import train
 
     config = load_config(Path(args.config))
-    result = train(config, Path(args.out), resume=args.resume, hooks=[_progress_bar])
+    # SIGTERM and SIGINT stop cooperatively: the run ends with a checkpoint that --resume continues.
+    stop = threading.Event()
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(signum, lambda *_: stop.set())
+    result = train(config, Path(args.out), resume=args.resume, hooks=[_progress_bar], stop=stop)
     print(file=sys.stderr)
-    print(f"trained {result.steps_done:,} steps in {_format_duration(result.wall_time_s)}; policy: {result.policy}")
+    if result.stopped:
+        print(f"stopped at step {result.steps_done:,}; continue with --resume")
+    else:
+        print(f"trained {result.steps_done:,} steps in {_format_duration(result.wall_time_s)}; policy: {result.policy}")
 
 
 def _evaluate(args: argparse.Namespace) -> None:
