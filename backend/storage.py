@@ -11,6 +11,8 @@ from pathlib import Path
 
 #: A storage key as `ArtifactStore.put` makes it; anything else is refused before it reaches the filesystem.
 _KEY_PATTERN = re.compile(r"(?P<kind>[a-z]+)/(?P<id>[0-9a-f]{32})")
+#: What may follow a blob's name to name a file stored beside it (a device's preview image, say).
+_SIDECAR_PATTERN = re.compile(r"(\.[a-z]+)+")
 
 
 class ArtifactKind(StrEnum):
@@ -28,22 +30,24 @@ class ArtifactStore:
     def put(self, kind: ArtifactKind, data: bytes) -> str:
         """Store ``data`` under a new key and return the key; a reader never sees a partly written file."""
         key = f"{kind.value}/{uuid.uuid4().hex}"
-        path = self.path(key)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=".incoming-")
-        try:
-            with os.fdopen(descriptor, "wb") as file:
-                file.write(data)
-                file.flush()
-                os.fsync(file.fileno())
-            os.replace(temporary, path)
-        except BaseException:
-            Path(temporary).unlink(missing_ok=True)
-            raise
+        _write_atomic(self.path(key), data)
         return key
 
-    def delete(self, key: str) -> None:
-        """Remove the blob under ``key``; a key with no blob is not an error."""
+    def put_beside(self, key: str, suffix: str, data: bytes) -> None:
+        """Store ``data`` beside the blob of ``key``, as ``<blob><suffix>``, atomically."""
+        _write_atomic(self.beside(key, suffix), data)
+
+    def beside(self, key: str, suffix: str) -> Path:
+        """The file ``<blob><suffix>`` beside the blob of ``key`` (it may not exist)."""
+        if _SIDECAR_PATTERN.fullmatch(suffix) is None:
+            raise ValueError(f"not a sidecar suffix: {suffix!r}")
+        path = self.path(key)
+        return path.with_name(path.name + suffix)
+
+    def delete(self, key: str, *sidecar_suffixes: str) -> None:
+        """Remove the blob under ``key`` and the files beside it with ``sidecar_suffixes``; missing ones are fine."""
+        for suffix in sidecar_suffixes:
+            self.beside(key, suffix).unlink(missing_ok=True)
         self.path(key).unlink(missing_ok=True)
 
     def path(self, key: str) -> Path:
@@ -52,3 +56,18 @@ class ArtifactStore:
         if match is None or match["kind"] not in {kind.value for kind in ArtifactKind}:
             raise ValueError(f"not an artifact key: {key!r}")
         return self.root / match["kind"] / match["id"]
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in its folder, so no reader sees it half written."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=".incoming-")
+    try:
+        with os.fdopen(descriptor, "wb") as file:
+            file.write(data)
+            file.flush()
+            os.fsync(file.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise

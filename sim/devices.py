@@ -8,12 +8,14 @@ compiler would allocate. :func:`compile_device` compiles the model with MuJoCo a
 MuJoCo can still crash or stall on a hostile model and the caller (the REST API) must survive that.
 
 This module imports MuJoCo only inside :func:`compile_device`, so the API can import it.
-``python -m sim.devices FILE`` validates a file and prints the summary as JSON.
+``python -m sim.devices FILE [--preview PNG]`` validates a file, prints the summary as JSON and, if asked,
+writes a preview image (:func:`render_preview`, drawn in the same child process as the compile).
 """
 
 from __future__ import annotations
 
 import argparse
+import base64
 import io
 import json
 import pickle
@@ -514,6 +516,18 @@ def check_mjcf(files: dict[str, bytes], limits: DeviceLimits = DEFAULT_LIMITS) -
     return main
 
 
+PREVIEW_SIZE_PX = (480, 360)
+"""Width and height of the preview image stored with an upload."""
+PREVIEW_GEOM_GROUPS = (0, 1, 2)
+"""Geom groups the preview draws (MJCF's visible default groups)."""
+PREVIEW_VIEW_DEG = (135.0, -25.0)
+"""Azimuth and elevation of the preview camera, from the front left and a little above."""
+PREVIEW_MARGIN = 1.1
+"""Camera distance over the distance at which the bounding sphere just fills the view."""
+PREVIEW_MIN_RADIUS_M = 0.01
+"""Smallest framed radius, so that a point-sized device still gets a sensible camera."""
+
+
 @dataclass(frozen=True)
 class DeviceSummary:
     """What a compiled device contains, for the designer to check against their intent."""
@@ -560,12 +574,8 @@ def _one_line_without_paths(message: str) -> str:
     return _ABSOLUTE_PATH.sub(r"\1", "; ".join(lines))
 
 
-def compile_device(files: dict[str, bytes], main: str) -> DeviceSummary:
-    """Compiles the bundle's top-level MJCF ``main`` with MuJoCo and summarises the model.
-
-    Run only on bundles that passed :func:`check_mjcf`, and in a child process (:func:`compile_in_child`):
-    MuJoCo reads files missing from the asset dict from disk, and can crash on hostile models.
-    """
+def _compiled(files: dict[str, bytes], main: str) -> tuple[Any, Any, DeviceSummary]:
+    """The bundle's model and data at qpos0, and its summary."""
     # Imported here so that importing this module (as the REST API does) never loads MuJoCo.
     import mujoco
     import numpy as np
@@ -585,7 +595,7 @@ def compile_device(files: dict[str, bytes], main: str) -> DeviceSummary:
     centers = data.geom_xpos[finite] + np.einsum("gij,gj->gi", rotations, model.geom_aabb[finite, :3])
     half_extents = np.einsum("gij,gj->gi", np.abs(rotations), model.geom_aabb[finite, 3:])
     low, high = (centers - half_extents).min(axis=0), (centers + half_extents).max(axis=0)
-    return DeviceSummary(
+    summary = DeviceSummary(
         bodies=model.nbody - 1,
         geoms=model.ngeom,
         sites=tuple(name for name in (model.site(i).name for i in range(model.nsite)) if name),
@@ -594,22 +604,98 @@ def compile_device(files: dict[str, bytes], main: str) -> DeviceSummary:
         bbox_min_m=(float(low[0]), float(low[1]), float(low[2])),
         bbox_max_m=(float(high[0]), float(high[1]), float(high[2])),
     )
+    return model, data, summary
+
+
+def compile_device(files: dict[str, bytes], main: str) -> DeviceSummary:
+    """Compiles the bundle's top-level MJCF ``main`` with MuJoCo and summarises the model.
+
+    Run only on bundles that passed :func:`check_mjcf`, and in a child process (:func:`compile_in_child`):
+    MuJoCo reads files missing from the asset dict from disk, and can crash on hostile models.
+    """
+    return _compiled(files, main)[2]
+
+
+def encode_png(rgb: Any) -> bytes:
+    """An (H, W, 3) uint8 image as PNG bytes (8-bit RGB, no filtering), without an imaging library."""
+    height, width, _ = rgb.shape
+    raw = b"".join(b"\0" + rgb[row].tobytes() for row in range(height))
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    return _PNG_SIGNATURE + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
+
+
+def png_size(png: bytes) -> tuple[int, int] | None:
+    """(width, height) from a PNG's header, or None when ``png`` is not a PNG."""
+    if not png.startswith(_PNG_SIGNATURE) or len(png) < _PNG_IHDR.size:
+        return None
+    chunk_type, width, height = _PNG_IHDR.unpack_from(png)
+    return (width, height) if chunk_type == b"IHDR" else None
+
+
+def _render(model: Any, data: Any, summary: DeviceSummary, width: int, height: int) -> bytes:
+    import mujoco
+    import numpy as np
+
+    from sim.rendering import CameraView, OffscreenRenderer
+
+    global_visual = model.vis.global_
+    global_visual.offwidth, global_visual.offheight = (
+        max(global_visual.offwidth, width),
+        max(global_visual.offheight, height),
+    )
+    low, high = np.array(summary.bbox_min_m), np.array(summary.bbox_max_m)
+    radius_m = max(float(np.linalg.norm(high - low)) / 2, PREVIEW_MIN_RADIUS_M)
+    # Far enough that the box's bounding sphere fits the narrower field of view.
+    half_fov_rad = np.deg2rad(global_visual.fovy) / 2 * min(1.0, width / height)
+    renderer = OffscreenRenderer(model, CameraView(None, width, height, PREVIEW_GEOM_GROUPS, rgb=True, depth=False))
+    try:
+        renderer.aim((low + high) / 2, PREVIEW_MARGIN * radius_m / np.sin(half_fov_rad), *PREVIEW_VIEW_DEG)
+        mujoco.mj_forward(model, data)
+        rgb, _ = renderer.render(model, data)
+    finally:
+        renderer.close()
+    assert rgb is not None
+    return encode_png(rgb)
+
+
+def render_preview(files: dict[str, bytes], main: str, width: int = 480, height: int = 360) -> bytes:
+    """A PNG of the compiled device at qpos0, seen by a free camera that frames its bounding box.
+
+    Compiles with MuJoCo, so the same caveats as :func:`compile_device` hold; raises
+    `sim.rendering.RenderingUnavailable` when no headless OpenGL works here.
+    """
+    model, data, summary = _compiled(files, main)
+    return _render(model, data, summary, width, height)
 
 
 def _compile_child(memory_bytes: int) -> None:
-    """The compiling child: reads (files, main) from stdin, writes one JSON object to stdout.
+    """The compiling child: reads (files, main, preview size or None) from stdin, writes one JSON object to stdout.
 
-    The object holds "summary" (a :meth:`DeviceSummary.to_dict`), "rejected" (a message) or
-    "out_of_memory". Stdin is a pickle because only the parent writes it; the parent reads JSON
-    back, so that a child subverted by a hostile model cannot run code in the parent.
+    The object holds "summary" (a :meth:`DeviceSummary.to_dict`) and, when a preview was asked for and
+    could be drawn, "preview_png" (base64); or "rejected" (a message) or "out_of_memory". Stdin is a pickle
+    because only the parent writes it; the parent reads JSON back, so that a child subverted by a hostile
+    model cannot run code in the parent.
     """
     _, hard_limit = resource.getrlimit(resource.RLIMIT_AS)
     if hard_limit != resource.RLIM_INFINITY:
         memory_bytes = min(memory_bytes, hard_limit)
     resource.setrlimit(resource.RLIMIT_AS, (memory_bytes, memory_bytes))
-    files, main_file = pickle.load(sys.stdin.buffer)
+    files, main_file, preview_size = pickle.load(sys.stdin.buffer)
     try:
-        result: dict[str, Any] = {"summary": compile_device(files, main_file).to_dict()}
+        model, data, summary = _compiled(files, main_file)
+        result: dict[str, Any] = {"summary": summary.to_dict()}
+        if preview_size is not None:
+            try:
+                preview = _render(model, data, summary, *preview_size)
+                result["preview_png"] = base64.b64encode(preview).decode("ascii")
+            except MemoryError:
+                raise
+            except Exception as error:  # the preview is optional: without OpenGL the device is still usable
+                result["preview_error"] = _one_line_without_paths(str(error))
     except DeviceRejected as error:
         result = {"rejected": str(error)}
     except MemoryError:
@@ -617,8 +703,18 @@ def _compile_child(memory_bytes: int) -> None:
     json.dump(result, sys.stdout)
 
 
-def compile_in_child(files: dict[str, bytes], main: str, limits: DeviceLimits = DEFAULT_LIMITS) -> DeviceSummary:
-    """:func:`compile_device` in a child process with ``limits``' memory cap and timeout; a crash is a rejection."""
+def validate_in_child(
+    files: dict[str, bytes],
+    main: str,
+    limits: DeviceLimits = DEFAULT_LIMITS,
+    preview_size_px: tuple[int, int] | None = PREVIEW_SIZE_PX,
+) -> tuple[DeviceSummary, bytes | None]:
+    """Compiles (:func:`compile_device`) and renders a preview (:func:`render_preview`) in one child process.
+
+    The child runs under ``limits``' memory cap and timeout; a crash is a rejection. The preview is None when
+    ``preview_size_px`` is None or the child could not draw one (no headless OpenGL); a preview that is not a
+    PNG of the asked size is dropped.
+    """
     failed = "the model could not be compiled:"
     out_of_memory = DeviceRejected(
         f"{failed} MuJoCo ran out of memory (limit {_describe_bytes(limits.compile_memory_bytes)}); "
@@ -635,7 +731,7 @@ def compile_in_child(files: dict[str, bytes], main: str, limits: DeviceLimits = 
         try:
             child = subprocess.run(
                 command,
-                input=pickle.dumps((files, main)),
+                input=pickle.dumps((files, main, preview_size_px)),
                 capture_output=True,
                 cwd=empty_folder,
                 timeout=limits.compile_timeout_s,
@@ -656,7 +752,11 @@ def compile_in_child(files: dict[str, bytes], main: str, limits: DeviceLimits = 
     if child.returncode != 0 or not isinstance(result, dict):
         raise crashed
     if "summary" in result:
-        return DeviceSummary.from_dict(result["summary"])
+        try:
+            summary = DeviceSummary.from_dict(result["summary"])
+        except (KeyError, TypeError, ValueError):
+            raise crashed from None
+        return summary, _checked_preview(result.get("preview_png"), preview_size_px)
     if "out_of_memory" in result:
         raise out_of_memory
     if "rejected" in result:
@@ -664,16 +764,43 @@ def compile_in_child(files: dict[str, bytes], main: str, limits: DeviceLimits = 
     raise crashed
 
 
+def _checked_preview(encoded: Any, size_px: tuple[int, int] | None) -> bytes | None:
+    """The child's preview as PNG bytes, if it is a PNG of ``size_px``; anything else from the child is dropped."""
+    if size_px is None or not isinstance(encoded, str):
+        return None
+    try:
+        png = base64.b64decode(encoded, validate=True)
+    except ValueError:
+        return None
+    return png if png_size(png) == tuple(size_px) else None
+
+
+def compile_in_child(files: dict[str, bytes], main: str, limits: DeviceLimits = DEFAULT_LIMITS) -> DeviceSummary:
+    """:func:`compile_device` in a child process with ``limits``' memory cap and timeout; a crash is a rejection."""
+    return validate_in_child(files, main, limits, preview_size_px=None)[0]
+
+
 def validate_device(filename: str, payload: bytes, limits: DeviceLimits = DEFAULT_LIMITS) -> DeviceSummary:
     """Checks an upload and compiles it in a child process; raises :class:`DeviceRejected` if it is not usable."""
+    return validate_with_preview(filename, payload, limits, preview_size_px=None)[0]
+
+
+def validate_with_preview(
+    filename: str,
+    payload: bytes,
+    limits: DeviceLimits = DEFAULT_LIMITS,
+    preview_size_px: tuple[int, int] | None = PREVIEW_SIZE_PX,
+) -> tuple[DeviceSummary, bytes | None]:
+    """:func:`validate_device` that also returns the preview PNG the same child drew (None if it drew none)."""
     files = read_bundle(filename, payload, limits)
     main = check_mjcf(files, limits)
-    return compile_in_child(files, main, limits)
+    return validate_in_child(files, main, limits, preview_size_px)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m sim.devices", description="validate a device upload")
     parser.add_argument("file", nargs="?", help="an MJCF .xml file or a .zip of the model folder")
+    parser.add_argument("--preview", type=Path, metavar="PNG", help="also write a preview image of the device here")
     # Internal: the child process of compile_in_child.
     parser.add_argument("--compile-child", type=int, metavar="MEMORY_BYTES", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -684,7 +811,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("the following arguments are required: file")
     path = Path(args.file)
     try:
-        summary = validate_device(path.name, path.read_bytes())
+        summary, preview = validate_with_preview(
+            path.name, path.read_bytes(), preview_size_px=PREVIEW_SIZE_PX if args.preview else None
+        )
+        if args.preview is not None and preview is not None:
+            args.preview.write_bytes(preview)
     except OSError as error:
         print(f"simuser: error: cannot read {args.file!r}: {error.strerror}", file=sys.stderr)
         return 1

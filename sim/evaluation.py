@@ -15,7 +15,8 @@ summary and plots (paper §4.2).
   ``muscle_names``;
 - ``summary.json``: success rate, trial and movement times, Fitts fit, effective throughput,
   effort, the minimum-jerk comparison, and the user, config, seed and library versions;
-- ``plots/``: ``fitts``, ``projected_by_width`` and ``min_jerk``, each as SVG and PNG.
+- ``plots/``: ``fitts``, ``projected_by_width``, ``min_jerk`` and ``movement_time``, each as SVG and PNG;
+- ``report.html`` and ``report.pdf``: the figures, plots, device preview, config and versions (`sim.report`).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from sim import analysis, plots
 from sim.body import INDEPENDENT_JOINTS, MUSCLES, joint_name
 from sim.config import ConfigError, RunConfig, load_config, to_mapping
 from sim.env import SimUserEnv
+from sim.report import write_report
 from sim.scene import BODY_PREFIX
 from sim.training import CHECKPOINTS, FINAL_NORMALIZATION, FINAL_POLICY, latest_checkpoint, library_versions, make_env
 
@@ -287,8 +289,12 @@ def evaluate(
     rate_hz: float = 100.0,
     variant: str | None = None,
     seed: int = 0,
+    device_preview: Path | None = None,
 ) -> dict[str, Any]:
-    """Run ``episodes`` deterministic episodes and write the files described in the module docstring."""
+    """Run ``episodes`` deterministic episodes and write the files described in the module docstring.
+
+    ``device_preview`` is a PNG of the device the user worked with, shown in the reports.
+    """
     if episodes < 1:
         raise ConfigError("episodes must be at least 1")
     loaded = load_user(user)
@@ -334,6 +340,7 @@ def evaluate(
         "versions": library_versions(),
     }
     _write_atomic(out_dir / "summary.json", lambda tmp: tmp.write_text(json.dumps(summary, indent=2) + "\n"))
+    write_report(out_dir, device_preview)
     return summary
 
 

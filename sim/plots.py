@@ -21,6 +21,12 @@ FIGURE_DPI = 150
 TRIAL_ALPHA = 0.15
 """Opacity of individual trials behind the group means, faint so the means stay readable."""
 
+MOVEMENT_TIME_PLOT = "movement_time"
+"""Name of the movement-time histogram."""
+
+HISTOGRAM_BINS = 20
+"""Bins of the movement-time histogram (fewer when there are fewer hit trials)."""
+
 
 def plot_fitts(fit: FittsFit, out_dir: Path, trials: TrialTable | None = None, name: str = "fitts") -> list[Path]:
     """Group means of MT against ID with the fitted line (paper Fig. 5, top); ``trials`` adds the hit trials faintly."""
@@ -80,6 +86,19 @@ def plot_min_jerk(comparison: MinimumJerkComparison, out_dir: Path, name: str = 
     for ax in (position_ax, velocity_ax):
         ax.set_xlabel("Time since trial start [s]")
         ax.legend()
+    return _save(fig, out_dir, name)
+
+
+def plot_movement_time(movement_times_s: Sequence[float], out_dir: Path, name: str = MOVEMENT_TIME_PLOT) -> list[Path]:
+    """Histogram of the hit trials' movement times, as ``movement_time.svg`` and ``.png``."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    if movement_times_s:
+        ax.hist(movement_times_s, bins=min(HISTOGRAM_BINS, max(len(movement_times_s), 1)), color="tab:blue")
+    else:
+        ax.text(0.5, 0.5, "no hit trials", ha="center", va="center", transform=ax.transAxes)
+    ax.set_xlabel("Movement time MT [s]")
+    ax.set_ylabel("Hit trials")
+    ax.set_title(f"Movement-time distribution, {len(movement_times_s)} hit trials")
     return _save(fig, out_dir, name)
 
 

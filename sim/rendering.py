@@ -97,8 +97,8 @@ def _gl_context(width: int, height: int):
 class CameraView:
     """What one offscreen camera draws."""
 
-    camera: str
-    """Name of the model camera to render from."""
+    camera: str | None
+    """Name of the model camera to render from; None for a free camera, aimed with `OffscreenRenderer.aim`."""
     width_px: int
     height_px: int
     geom_groups: tuple[int, ...]
@@ -134,8 +134,11 @@ class OffscreenRenderer:
         self._option.flags[mujoco.mjtVisFlag.mjVIS_TENDON] = 0
         self._option.flags[mujoco.mjtVisFlag.mjVIS_LIGHT] = 0
         self._camera = mujoco.MjvCamera()
-        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
-        self._camera.fixedcamid = model.camera(view.camera).id
+        if view.camera is None:
+            mujoco.mjv_defaultFreeCamera(model, self._camera)
+        else:
+            self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            self._camera.fixedcamid = model.camera(view.camera).id
         self._perturb = mujoco.MjvPerturb()
         self._viewport = mujoco.MjrRect(0, 0, view.width_px, view.height_px)
         shape = (view.height_px, view.width_px)
@@ -143,6 +146,13 @@ class OffscreenRenderer:
         self._depth = np.empty(shape, dtype=np.float32) if view.depth else None
         extent = model.stat.extent
         self._near, self._far = model.vis.map.znear * extent, model.vis.map.zfar * extent
+
+    def aim(self, lookat: np.ndarray, distance_m: float, azimuth_deg: float, elevation_deg: float) -> None:
+        """Point the free camera at ``lookat`` from ``distance_m`` away (only for a view without a named camera)."""
+        self._camera.lookat[:] = lookat
+        self._camera.distance = distance_m
+        self._camera.azimuth = azimuth_deg
+        self._camera.elevation = elevation_deg
 
     def render(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray | None, np.ndarray | None]:
         self._context.make_current()

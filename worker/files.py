@@ -11,6 +11,8 @@ SUMMARY = "summary.json"
 TRIALS = "trials.csv"
 TRAJECTORIES = "trajectories.npz"
 PLOTS = "plots"
+REPORT_HTML = "report.html"
+REPORT_PDF = "report.pdf"
 
 
 @dataclass(frozen=True)
@@ -37,7 +39,7 @@ class JobFiles:
         return self.root / "results"
 
     def result(self, name: str) -> Path:
-        """One file of the results (``SUMMARY``, ``TRIALS``, ``TRAJECTORIES``)."""
+        """One file of the results (``SUMMARY``, ``TRIALS``, ``TRAJECTORIES``, ``REPORT_HTML``, ``REPORT_PDF``)."""
         return self.results_dir / name
 
     def plot_names(self) -> list[str]:

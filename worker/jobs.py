@@ -37,6 +37,7 @@ class Claim:
     config: dict[str, Any]
     progress: dict[str, Any]
     attempt: int
+    device_id: str | None = None
 
 
 class Standing(StrEnum):
@@ -101,7 +102,7 @@ def claim_job(session: Session, job_id: str, *, worker: str) -> Claim | None:
     if claimed != 1:
         logger.info("job %s was taken or cancelled while being claimed", job_id)
         return None
-    return Claim(job.id, job.owner_id, job.kind, dict(job.config), progress, attempt)
+    return Claim(job.id, job.owner_id, job.kind, dict(job.config), progress, attempt, job.device_id)
 
 
 def heartbeat(session: Session, claim: Claim, progress: dict[str, Any]) -> Standing:

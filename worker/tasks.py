@@ -20,7 +20,9 @@ from celery.exceptions import SoftTimeLimitExceeded, TimeLimitExceeded
 from sqlalchemy.exc import OperationalError, SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
-from backend.models import Job, JobKind, JobStatus
+from backend.models import Device, Job, JobKind, JobStatus
+from backend.services.devices import PREVIEW_SUFFIX
+from backend.storage import ArtifactStore
 from sim.config import ConfigError, RunConfig, from_mapping
 from sim.evaluation import SHIPPED_USERS, evaluate, shipped_users
 from sim.training import Progress, latest_checkpoint, train
@@ -170,9 +172,10 @@ def _train(claim: Claim, files: JobFiles, beat: Heartbeat) -> None:
 def _evaluate(
     claim: Claim, files: JobFiles, beat: Heartbeat, sessions: sessionmaker[Session], artifacts_dir: Path
 ) -> None:
-    """Evaluate the named user into the job's results folder."""
+    """Evaluate the named user into the job's results folder, with the job's device preview in its reports."""
     task = claim.config
     user = _user_folder(str(task["user"]), claim.owner_id, sessions, artifacts_dir)
+    device_preview = _device_preview(claim.device_id, sessions, artifacts_dir)
     if files.results_dir.exists():
         shutil.rmtree(files.results_dir)
     summary = evaluate(
@@ -182,6 +185,7 @@ def _evaluate(
         rate_hz=float(task["rate_hz"]),
         variant=task.get("variant"),
         seed=int(task.get("seed", 0)),
+        device_preview=device_preview,
     )
     beat.record(trials=summary["trials"], success_rate=summary["success_rate"])
 
@@ -202,3 +206,16 @@ def _user_folder(user: str, owner_id: int, sessions: sessionmaker[Session], arti
         if source.status != JobStatus.SUCCEEDED:
             raise JobError(f"training job {user} is {source.status}, not succeeded")
     return JobFiles.of(artifacts_dir, user).run_dir
+
+
+def _device_preview(device_id: str | None, sessions: sessionmaker[Session], artifacts_dir: Path) -> Path | None:
+    """The stored preview of the job's device, if it has a device that still exists and has a preview."""
+    if device_id is None:
+        return None
+    with sessions() as session:
+        device = session.get(Device, device_id)
+        if device is None:
+            return None
+        storage_key = device.storage_key
+    path = ArtifactStore(artifacts_dir).beside(storage_key, PREVIEW_SUFFIX)
+    return path if path.is_file() else None

@@ -27,6 +27,9 @@ CHECKER_ERROR_PREFIX = "simuser: error: "
 _MAX_FILENAME_BYTES = 200
 _MAX_SUFFIX_BYTES = 16
 _BINARY_UNITS = (("MiB", 1024 * 1024), ("KiB", 1024))
+#: The device's preview image, stored beside its blob.
+PREVIEW_SUFFIX = ".preview.png"
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 class DeviceTooLarge(ValueError):
@@ -43,6 +46,10 @@ class DeviceCheckFailed(RuntimeError):
 
 class DeviceNotFound(LookupError):
     """No device with that id belongs to the user."""
+
+
+class PreviewNotFound(LookupError):
+    """The device has no preview image (no headless OpenGL when it was uploaded)."""
 
 
 def upload_limit_message(limit_bytes: int) -> str:
@@ -68,20 +75,24 @@ def display_filename(filename: str | None) -> str:
     return stem + suffix
 
 
-def check_device(filename: str, payload: bytes, *, timeout_s: float) -> DeviceSummary:
-    """Run ``python -m sim.devices`` on the upload (MuJoCo stays out of this process) and return its summary.
+def check_device(filename: str, payload: bytes, *, timeout_s: float) -> tuple[DeviceSummary, bytes | None]:
+    """Run ``python -m sim.devices --preview`` on the upload (MuJoCo stays out of this process).
 
-    Raises `DeviceRejected` with the checker's message when it refuses the upload, `DeviceCheckFailed` when
-    the checker does not give a verdict within ``timeout_s``.
+    Returns its summary and the PNG preview it drew (None when it could not draw one). Raises `DeviceRejected`
+    with the checker's message when it refuses the upload, `DeviceCheckFailed` when the checker does not give a
+    verdict within ``timeout_s``.
     """
     with tempfile.TemporaryDirectory(prefix="simuser-upload-") as folder:
         # Under the client's name, so that the checker's messages name their file. ``-m`` puts this process's
         # working directory on the checker's sys.path, not this folder, so the name cannot shadow a module.
-        path = Path(folder) / filename
+        # The upload gets a folder of its own, so that its name cannot be the preview's.
+        path = Path(folder) / "upload" / filename
+        path.parent.mkdir()
+        preview_path = Path(folder) / "preview.png"
         path.write_bytes(payload)
         # Its own session, so that a timeout kills the checker together with the compiler it starts.
         with subprocess.Popen(
-            [sys.executable, "-m", "sim.devices", str(path)],
+            [sys.executable, "-m", "sim.devices", str(path), "--preview", str(preview_path)],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             start_new_session=True,
@@ -92,6 +103,7 @@ def check_device(filename: str, payload: bytes, *, timeout_s: float) -> DeviceSu
                 os.killpg(checker.pid, signal.SIGKILL)
                 checker.communicate()
                 raise DeviceCheckFailed(f"the device check did not finish within {timeout_s:g} s") from None
+        preview = preview_path.read_bytes() if preview_path.is_file() else None
     errors = stderr.decode(errors="replace").strip().splitlines()
     if checker.returncode == 1 and errors and errors[-1].startswith(CHECKER_ERROR_PREFIX):
         raise DeviceRejected(errors[-1].removeprefix(CHECKER_ERROR_PREFIX))
@@ -99,10 +111,14 @@ def check_device(filename: str, payload: bytes, *, timeout_s: float) -> DeviceSu
         logger.error("device checker exited with %s: %s", checker.returncode, "\n".join(errors[-20:]))
         raise DeviceCheckFailed(f"the device checker failed (exit status {checker.returncode})")
     try:
-        return DeviceSummary.model_validate_json(stdout)
+        summary = DeviceSummary.model_validate_json(stdout)
     except ValidationError as error:
         logger.error("device checker printed an unexpected summary: %s", error)
         raise DeviceCheckFailed("the device checker printed an unexpected summary") from None
+    if preview is not None and not preview.startswith(_PNG_SIGNATURE):
+        logger.error("device checker wrote a preview that is not a PNG; dropping it")
+        preview = None
+    return summary, preview
 
 
 def upload_device(
@@ -116,13 +132,15 @@ def upload_device(
     max_upload_bytes: int,
     check_timeout_s: float,
 ) -> Device:
-    """Check an upload, store its file and record it for ``owner_id``; on any failure nothing stays stored."""
+    """Check an upload, store its file and preview and record it for ``owner_id``; on any failure nothing stays."""
     if len(payload) > max_upload_bytes:
         raise DeviceTooLarge(upload_limit_message(max_upload_bytes))
     shown_filename = display_filename(filename)
-    summary = check_device(shown_filename, payload, timeout_s=check_timeout_s)
+    summary, preview = check_device(shown_filename, payload, timeout_s=check_timeout_s)
     storage_key = store.put(ArtifactKind.DEVICES, payload)
     try:
+        if preview is not None:
+            store.put_beside(storage_key, PREVIEW_SUFFIX, preview)
         device = Device(
             owner_id=owner_id,
             name=name or PurePosixPath(shown_filename).stem or shown_filename,
@@ -135,7 +153,7 @@ def upload_device(
         session.commit()
     except BaseException:
         session.rollback()
-        store.delete(storage_key)
+        store.delete(storage_key, PREVIEW_SUFFIX)
         raise
     return device
 
@@ -155,8 +173,16 @@ def get_device(session: Session, owner_id: int, device_id: str) -> Device:
 
 
 def delete_device(session: Session, store: ArtifactStore, owner_id: int, device_id: str) -> None:
-    """Delete the device row, commit, then its file (a crash in between leaves an orphan file, never a dead row)."""
+    """Delete the device row, commit, then its files (a crash in between leaves orphan files, never a dead row)."""
     device = get_device(session, owner_id, device_id)
     session.delete(device)
     session.commit()
-    store.delete(device.storage_key)
+    store.delete(device.storage_key, PREVIEW_SUFFIX)
+
+
+def preview_file(session: Session, store: ArtifactStore, owner_id: int, device_id: str) -> Path:
+    """The preview PNG of the owner's device ``device_id``."""
+    path = store.beside(get_device(session, owner_id, device_id).storage_key, PREVIEW_SUFFIX)
+    if not path.is_file():
+        raise PreviewNotFound(f"device {device_id} has no preview image")
+    return path

@@ -25,12 +25,18 @@ from backend.models import Job, JobKind, JobStatus, utc_now
 from backend.schemas import EvaluateTaskIn, JobState
 from backend.services.devices import CHECKER_ERROR_PREFIX
 from worker.app import enqueue_job
-from worker.files import SUMMARY, TRAJECTORIES, TRIALS, JobFiles
+from worker.files import REPORT_HTML, REPORT_PDF, SUMMARY, TRAJECTORIES, TRIALS, JobFiles
 
 logger = logging.getLogger(__name__)
 
 #: The result files of an evaluation job, by the name the API serves them under.
-RESULT_FILES = {"summary": SUMMARY, "trials.csv": TRIALS, "trajectories": TRAJECTORIES}
+RESULT_FILES = {
+    "summary": SUMMARY,
+    "trials.csv": TRIALS,
+    "trajectories": TRAJECTORIES,
+    "report.html": REPORT_HTML,
+    "report.pdf": REPORT_PDF,
+}
 _FINISHED = (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
 
 

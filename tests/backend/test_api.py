@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import struct
 import subprocess
 import sys
 import zipfile
@@ -85,9 +86,10 @@ def test_upload_of_a_valid_device_returns_its_summary(server: Server, alice: str
     assert (summary["bodies"], summary["geoms"], summary["joints"], summary["meshes"]) == (2, 2, 1, 0)
     assert summary["bbox_min_m"] == pytest.approx([-0.05, -0.05, 0.09])
     assert summary["bbox_max_m"] == pytest.approx([0.05, 0.05, 0.12])
-    (new_file,) = stored_files(server) - before
+    new_file, preview = sorted(stored_files(server) - before, key=lambda path: len(path.name))
     assert new_file.read_bytes() == BUTTON_XML
     assert new_file.parent.name == "devices"
+    assert preview.name == f"{new_file.name}.preview.png"
 
 
 def test_upload_takes_an_explicit_name(server: Server, alice: str) -> None:
@@ -179,14 +181,29 @@ def test_another_users_device_is_not_found(server: Server, alice: str, bob: str)
         assert client.get(f"/api/v1/devices/{device_id}").status_code == 200
 
 
+def test_preview_is_served_to_the_owner_only(server: Server, alice: str, bob: str) -> None:
+    with server.client(alice) as client:
+        device_id = upload(client, "button.xml", BUTTON_XML).json()["id"]
+        preview = client.get(f"/api/v1/devices/{device_id}/preview.png")
+    with server.client(bob) as client:
+        foreign = client.get(f"/api/v1/devices/{device_id}/preview.png")
+    assert preview.status_code == 200 and preview.headers["content-type"] == "image/png"
+    assert preview.content.startswith(b"\x89PNG\r\n\x1a\n")
+    assert struct.unpack(">II", preview.content[16:24]) == (480, 360)
+    assert foreign.status_code == 404
+    assert foreign.json() == {"detail": f"no device {device_id} in your account"}
+
+
 def test_delete_removes_the_row_and_the_file(server: Server, alice: str) -> None:
     files_before = stored_files(server)
     with server.client(alice) as client:
         device_id = upload(client, "button.xml", BUTTON_XML).json()["id"]
-        (stored,) = stored_files(server) - files_before
+        stored = stored_files(server) - files_before
+        assert len(stored) == 2  # the device and its preview
         response = client.delete(f"/api/v1/devices/{device_id}")
         assert response.status_code == 204
-        assert not stored.exists()
+        assert not any(path.exists() for path in stored)
+        assert client.get(f"/api/v1/devices/{device_id}/preview.png").status_code == 404
         assert client.get(f"/api/v1/devices/{device_id}").status_code == 404
         assert client.delete(f"/api/v1/devices/{device_id}").status_code == 404
     assert stored_files(server) == files_before

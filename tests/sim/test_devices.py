@@ -18,7 +18,9 @@ from sim.devices import (
     compile_device,
     compile_in_child,
     read_bundle,
+    render_preview,
     validate_device,
+    validate_with_preview,
 )
 
 # A panel turned 90° about z: its 0.1 x 0.2 x 0.05 half-size box spans 0.2 x 0.1 x 0.05 in world axes.
@@ -289,3 +291,21 @@ def test_command_line_prints_summary_or_one_error_line(tmp_path):
     assert bad.returncode == 1
     assert bad.stderr.decode().startswith("simuser: error: 'bad.xml' has a <plugin> element")
     assert bad.stderr.decode().count("\n") == 1
+
+
+def test_preview_of_a_tiny_device_is_a_picture_of_the_asked_size() -> None:
+    import numpy as np
+    from matplotlib.image import imread
+
+    png = render_preview({"panel.xml": PANEL_XML}, "panel.xml", width=64, height=48)
+    assert png.startswith(b"\x89PNG\r\n\x1a\n")
+    assert struct.unpack(">II", png[16:24]) == (64, 48)
+    pixels = imread(io.BytesIO(png))
+    assert pixels.shape == (48, 64, 3)
+    assert np.ptp(pixels) > 0.1
+
+
+def test_validation_returns_the_summary_and_a_preview_from_one_child() -> None:
+    summary, png = validate_with_preview("panel.xml", PANEL_XML, preview_size_px=(40, 30))
+    assert summary.sites == ("button_a", "button_b")
+    assert png is not None and struct.unpack(">II", png[16:24]) == (40, 30)

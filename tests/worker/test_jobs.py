@@ -71,6 +71,13 @@ def test_evaluation_of_a_training_job_serves_its_results(stack: Stack, evaluated
         trials = client.get(f"/api/v1/jobs/{evaluated['id']}/trials.csv")
         trajectories = client.get(f"/api/v1/jobs/{evaluated['id']}/trajectories")
         missing_plot = client.get(f"/api/v1/jobs/{evaluated['id']}/plots/nonesuch.svg")
+        report_html = client.get(f"/api/v1/jobs/{evaluated['id']}/report.html")
+        report_pdf = client.get(f"/api/v1/jobs/{evaluated['id']}/report.pdf")
+    assert report_html.status_code == 200 and report_html.headers["content-type"].startswith("text/html")
+    assert f"{100 * summary.json()['success_rate']:.1f} %" in report_html.text
+    assert report_pdf.status_code == 200 and report_pdf.headers["content-type"] == "application/pdf"
+    assert report_pdf.headers["content-disposition"] == 'attachment; filename="report.pdf"'
+    assert report_pdf.content.startswith(b"%PDF")
     assert summary.status_code == 200 and summary.headers["content-type"] == "application/json"
     assert (summary.json()["episodes"], summary.json()["rate_hz"], summary.json()["variant"]) == (2, 20, "random")
     assert trials.status_code == 200 and trials.headers["content-type"].startswith("text/csv")
@@ -101,7 +108,7 @@ def test_plots_are_served_by_the_names_present(stack: Stack, evaluated: dict[str
     assert served.text == svg
     assert as_png.status_code == 404
     assert unknown.status_code == 404
-    assert unknown.json()["detail"].endswith("has no plot 'min_jerk'; its plots: fitts")
+    assert unknown.json()["detail"].endswith("has no plot 'min_jerk'; its plots: fitts, movement_time")
     assert outside.status_code in (404, 422)
 
 

@@ -6,11 +6,18 @@ from typing import Annotated, Any
 from uuid import UUID
 
 from fastapi import APIRouter, File, Form, HTTPException, UploadFile, status
+from fastapi.responses import FileResponse
 
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StoreDep
 from backend.schemas import DeviceOut, ErrorOut
 from backend.services import devices
-from backend.services.devices import DeviceCheckFailed, DeviceNotFound, DeviceRejected, DeviceTooLarge
+from backend.services.devices import (
+    DeviceCheckFailed,
+    DeviceNotFound,
+    DeviceRejected,
+    DeviceTooLarge,
+    PreviewNotFound,
+)
 
 router = APIRouter(prefix="/devices", tags=["devices"])
 
@@ -76,6 +83,23 @@ def get_device(device_id: UUID, session: SessionDep, user: CurrentUser) -> Devic
         return DeviceOut.model_validate(devices.get_device(session, user.id, str(device_id)))
     except DeviceNotFound as error:
         raise HTTPException(status.HTTP_404_NOT_FOUND, str(error)) from error
+
+
+@router.get(
+    "/{device_id}/preview.png",
+    responses={
+        404: {"model": ErrorOut, "description": "No such device in your account, or it has no preview."},
+        200: {"content": {"image/png": {}}, "description": "The device drawn at its initial pose."},
+    },
+    response_class=FileResponse,
+)
+def get_preview(device_id: UUID, session: SessionDep, store: StoreDep, user: CurrentUser) -> FileResponse:
+    """A picture of one of the current user's devices, framed to its bounding box."""
+    try:
+        path = devices.preview_file(session, store, user.id, str(device_id))
+    except (DeviceNotFound, PreviewNotFound) as error:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, str(error)) from error
+    return FileResponse(path, media_type="image/png")
 
 
 @router.delete("/{device_id}", status_code=status.HTTP_204_NO_CONTENT, responses=_NOT_FOUND)

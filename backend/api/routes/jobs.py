@@ -23,6 +23,8 @@ from backend.services.jobs import (
     ResultsNotReady,
 )
 
+MAX_OFFSET = 2**62
+
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
 _NOT_FOUND: dict[int | str, dict[str, Any]] = {404: {"model": ErrorOut, "description": "No such job in your account."}}
@@ -81,7 +83,8 @@ def list_jobs(
     job_status: Annotated[JobState | None, Query(alias="status", description="Only jobs with this status.")] = None,
     kind: Annotated[JobKind | None, Query(description="Only jobs of this kind.")] = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    # Bounded so the value always fits the databases' 64-bit integers.
+    offset: Annotated[int, Query(ge=0, le=MAX_OFFSET)] = 0,
 ) -> JobPage:
     """The current user's jobs, newest first, a page at a time."""
     items, total = jobs.list_jobs(session, user.id, status=job_status, kind=kind, limit=limit, offset=offset)
@@ -159,6 +162,26 @@ def get_trials(job_id: UUID, session: SessionDep, settings: SettingsDep, user: C
 def get_trajectories(job_id: UUID, session: SessionDep, settings: SettingsDep, user: CurrentUser) -> FileResponse:
     """An evaluation's per-step trajectories (NumPy .npz: qpos, joint angles, fingertip, activations, ...)."""
     return _result_response(session, settings, user, job_id, "trajectories", "application/octet-stream")
+
+
+@router.get(
+    "/{job_id}/report.html",
+    responses={**_RESULT_ERRORS, 200: {"content": {"text/html": {}}, "description": "A self-contained page."}},
+    response_class=FileResponse,
+)
+def get_report_html(job_id: UUID, session: SessionDep, settings: SettingsDep, user: CurrentUser) -> FileResponse:
+    """An evaluation's report as one HTML page: figures, plots, device preview, config and versions."""
+    return _result_response(session, settings, user, job_id, "report.html", "text/html; charset=utf-8", download=False)
+
+
+@router.get(
+    "/{job_id}/report.pdf",
+    responses={**_RESULT_ERRORS, 200: {"content": {"application/pdf": {}}, "description": "The report as PDF."}},
+    response_class=FileResponse,
+)
+def get_report_pdf(job_id: UUID, session: SessionDep, settings: SettingsDep, user: CurrentUser) -> FileResponse:
+    """An evaluation's report as a PDF, for printing or sharing."""
+    return _result_response(session, settings, user, job_id, "report.pdf", "application/pdf")
 
 
 @router.get(

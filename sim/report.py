@@ -1,0 +1,214 @@
+"""The report of an evaluation folder: ``report.html`` (self-contained) and ``report.pdf``.
+
+Both show the headline figures of ``summary.json`` (success rate, trial and movement times, Fitts fit,
+throughput, error rate, effort), a histogram of the hit trials' movement times (drawn into ``plots/`` as
+``movement_time.svg``/``.png`` if missing), every plot in ``plots/``, the device preview when there is one,
+and the config, seed and library versions.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import json
+import os
+import textwrap
+from collections.abc import Callable
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.image
+import matplotlib.pyplot as plt
+from matplotlib.backends.backend_pdf import PdfPages
+
+from sim.plots import MOVEMENT_TIME_PLOT, plot_movement_time
+
+REPORT_HTML = "report.html"
+REPORT_PDF = "report.pdf"
+PAGE_SIZE_IN = (8.27, 11.69)
+"""A4 portrait, for the PDF's pages."""
+TEXT_WRAP_CHARS = 100
+"""Line width of the PDF's config page."""
+TEXT_LINES_PER_PAGE = 70
+"""Lines of monospace text that fit one PDF page."""
+
+
+def _number(value: Any, unit: str = "", digits: int = 3) -> str:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return "—"
+    return f"{value:.{digits}f}{(' ' + unit) if unit else ''}"
+
+
+def headline_figures(summary: dict[str, Any]) -> list[tuple[str, str]]:
+    """The report's table of figures as (label, formatted value), in reading order."""
+    fitts = summary.get("fitts") or {}
+    throughput = summary.get("throughput") or {}
+    effort = summary.get("effort") or {}
+    success_rate = summary.get("success_rate")
+    return [
+        ("Trials", str(summary.get("trials", "—"))),
+        ("Hits", str(summary.get("hits", "—"))),
+        ("Success rate", _number(100 * success_rate, "%", 1) if isinstance(success_rate, int | float) else "—"),
+        ("Mean trial time", _number(summary.get("mean_trial_time_s"), "s")),
+        ("Mean movement time (hits)", _number(summary.get("mean_movement_time_s"), "s")),
+        ("Fitts a", _number(fitts.get("a_s"), "s", 4) if "error" not in fitts else fitts["error"]),
+        ("Fitts b", _number(fitts.get("b_s_per_bit"), "s/bit", 4) if "error" not in fitts else "—"),
+        ("Fitts R²", _number(fitts.get("r_squared"), "", 4) if "error" not in fitts else "—"),
+        (
+            "Effective throughput",
+            _number(throughput.get("throughput_bits_per_s"), "bits/s") if "error" not in throughput else "—",
+        ),
+        ("Error rate", _number(throughput.get("error_rate"), "", 3) if "error" not in throughput else "—"),
+        ("Effort per trial", _number(effort.get("mean_per_trial"), "", 4)),
+        ("Effort per step", _number(effort.get("mean_per_step"), "", 4)),
+    ]
+
+
+def _hit_movement_times_s(trials_csv: Path) -> list[float]:
+    if not trials_csv.is_file():
+        return []
+    with open(trials_csv, newline="") as file:
+        return [float(row["movement_time_s"]) for row in csv.DictReader(file) if row.get("hit") == "1"]
+
+
+def _inline_svg(path: Path) -> str:
+    """The ``<svg>`` element of an SVG file, without its XML declaration and DOCTYPE."""
+    text = path.read_text(encoding="utf-8")
+    start = text.find("<svg")
+    return text[start:] if start >= 0 else ""
+
+
+def _html(summary: dict[str, Any], plot_svgs: list[Path], preview_png: bytes | None) -> str:
+    escape = html.escape
+    rows = "\n".join(
+        f"<tr><th>{escape(label)}</th><td>{escape(value)}</td></tr>" for label, value in headline_figures(summary)
+    )
+    plots = "\n".join(
+        f"<figure><figcaption>{escape(path.stem)}</figcaption>{_inline_svg(path)}</figure>" for path in plot_svgs
+    )
+    preview = (
+        '<h2>Device</h2>\n<img alt="device preview" src="data:image/png;base64,'
+        f'{base64.b64encode(preview_png).decode("ascii")}">'
+        if preview_png is not None
+        else ""
+    )
+    versions = "\n".join(
+        f"<tr><th>{escape(str(name))}</th><td>{escape(str(version))}</td></tr>"
+        for name, version in (summary.get("versions") or {}).items()
+    )
+    config = escape(json.dumps(summary.get("config", {}), indent=2, sort_keys=True))
+    title = escape(f"Evaluation of {summary.get('user', 'a user')}")
+    setup = escape(
+        f"{summary.get('episodes', '?')} episodes at {summary.get('rate_hz', '?')} Hz, "
+        f"variant {summary.get('variant', '?')}, seed {summary.get('seed', '?')}"
+    )
+    return f"""<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<title>{title}</title>
+<style>
+body {{ font-family: sans-serif; max-width: 60em; margin: 2em auto; }}
+table {{ border-collapse: collapse; }}
+th, td {{ text-align: left; padding: 0.2em 1em 0.2em 0; border-bottom: 1px solid #ddd; }}
+figure {{ margin: 1em 0; }} figure svg {{ max-width: 100%; height: auto; }}
+pre {{ background: #f6f6f6; padding: 1em; overflow-x: auto; }}
+</style>
+</head>
+<body>
+<h1>{title}</h1>
+<p>{setup}</p>
+<h2>Figures</h2>
+<table>
+{rows}
+</table>
+{preview}
+<h2>Plots</h2>
+{plots}
+<h2>Config</h2>
+<pre>{config}</pre>
+<h2>Library versions</h2>
+<table>
+{versions}
+</table>
+</body>
+</html>
+"""
+
+
+def _text_page(pdf: PdfPages, title: str, lines: list[str]) -> None:
+    fig = plt.figure(figsize=PAGE_SIZE_IN)
+    fig.text(0.07, 0.95, title, fontsize=16, weight="bold", va="top")
+    fig.text(0.07, 0.91, "\n".join(lines), family="monospace", fontsize=8, va="top")
+    pdf.savefig(fig)
+    plt.close(fig)
+
+
+def _image_page(pdf: PdfPages, title: str, png: Path) -> None:
+    fig, ax = plt.subplots(figsize=PAGE_SIZE_IN)
+    ax.imshow(matplotlib.image.imread(png))
+    ax.set_axis_off()
+    ax.set_title(title)
+    pdf.savefig(fig)
+    plt.close(fig)
+
+
+def _write_pdf(tmp: Path, summary: dict[str, Any], plot_pngs: list[Path], preview_png: Path | None) -> None:
+    figures = headline_figures(summary)
+    width = max(len(label) for label, _ in figures)
+    details = json.dumps({"seed": summary.get("seed"), "config": summary.get("config", {}),
+                          "versions": summary.get("versions", {})}, indent=2, sort_keys=True)  # fmt: skip
+    detail_lines = [
+        wrapped for line in details.splitlines() for wrapped in textwrap.wrap(line, TEXT_WRAP_CHARS) or [""]
+    ]
+    with PdfPages(tmp) as pdf:
+        _text_page(
+            pdf,
+            f"Evaluation of {summary.get('user', 'a user')}",
+            [
+                f"{summary.get('episodes', '?')} episodes at {summary.get('rate_hz', '?')} Hz, "
+                f"variant {summary.get('variant', '?')}, seed {summary.get('seed', '?')}",
+                "",
+                *(f"{label:<{width}}  {value}" for label, value in figures),
+            ],
+        )
+        if preview_png is not None:
+            _image_page(pdf, "Device", preview_png)
+        for png in plot_pngs:
+            _image_page(pdf, png.stem, png)
+        for start in range(0, len(detail_lines), TEXT_LINES_PER_PAGE):
+            _text_page(pdf, "Seed, config and library versions", detail_lines[start : start + TEXT_LINES_PER_PAGE])
+        info = pdf.infodict()
+        info["Title"] = f"simuser evaluation of {summary.get('user', '')}"
+        info["CreationDate"] = datetime.now(UTC)
+
+
+def _write_atomic(path: Path, write: Callable[[Path], object]) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_report(results_dir: Path, device_preview_png: Path | None = None) -> tuple[Path, Path]:
+    """Write ``report.html`` and ``report.pdf`` of the evaluation in ``results_dir`` and return their paths."""
+    summary = json.loads((results_dir / "summary.json").read_text())
+    plot_dir = results_dir / "plots"
+    if not (plot_dir / f"{MOVEMENT_TIME_PLOT}.svg").is_file() or not (plot_dir / f"{MOVEMENT_TIME_PLOT}.png").is_file():
+        plot_movement_time(_hit_movement_times_s(results_dir / "trials.csv"), plot_dir)
+    plot_svgs = sorted(plot_dir.glob("*.svg"))
+    plot_pngs = sorted(plot_dir.glob("*.png"))
+    preview = device_preview_png if device_preview_png is not None and device_preview_png.is_file() else None
+    preview_bytes = preview.read_bytes() if preview is not None else None
+    html_path, pdf_path = results_dir / REPORT_HTML, results_dir / REPORT_PDF
+    document = _html(summary, plot_svgs, preview_bytes)
+    _write_atomic(html_path, lambda tmp: tmp.write_text(document, encoding="utf-8"))
+    _write_atomic(pdf_path, lambda tmp: _write_pdf(tmp, summary, plot_pngs, preview))
+    return html_path, pdf_path
