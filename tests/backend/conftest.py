@@ -148,39 +148,9 @@ def server_env(data_dir: Path, database_url: str | None, port: int) -> dict[str,
 def server(database_url: str | None, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     """``python -m backend serve`` on a free port, once /healthz answers."""
     data_dir = tmp_path_factory.mktemp("data")
-    port = _free_port()
-    env = server_env(data_dir, database_url, port)
-    running = Server(base_url=f"http://127.0.0.1:{port}", data_dir=data_dir, env=env)
-    log_path = tmp_path_factory.mktemp("logs") / "server.log"
-    with log_path.open("wb") as log:
-        process = subprocess.Popen(
-            [sys.executable, "-m", "backend", "serve"],
-            cwd=REPO_ROOT,
-            env=running.env,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-        )
-    try:
-        deadline = time.monotonic() + SERVER_START_TIMEOUT_S
-        while True:
-            if process.poll() is not None:
-                pytest.fail(f"the server exited with {process.returncode}:\n{log_path.read_text()}")
-            try:
-                if httpx.get(f"{running.base_url}/healthz", timeout=2).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            if time.monotonic() > deadline:
-                pytest.fail(f"no answer from /healthz in {SERVER_START_TIMEOUT_S:g} s:\n{log_path.read_text()}")
-            time.sleep(0.2)
+    env = server_env(data_dir, database_url, _free_port())
+    with running_server(env, tmp_path_factory.mktemp("logs") / "server.log") as running:
         yield running
-    finally:
-        process.terminate()
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
 
 
 @pytest.fixture(scope="session")
