@@ -70,7 +70,7 @@ def _evaluate(args: argparse.Namespace) -> None:
 def _curve(args: argparse.Namespace) -> None:
     from sim.evaluation import learning_curve
 
-    for point in learning_curve(Path(args.run), episodes=args.episodes, rate_hz=args.rate_hz):
+    for point in learning_curve(Path(args.run_dir), episodes=args.episodes, rate_hz=args.rate_hz):
         wall = "?" if point.wall_time_s is None else _format_duration(point.wall_time_s)
         print(f"step {point.step:>10,}  wall {wall:>8}  success {point.success_rate:6.1%}  "
               f"trial {point.mean_trial_time_s:.3f} s", flush=True)  # fmt: skip
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = 
     evaluate.set_defaults(run=_evaluate)
 
     curve = commands.add_parser("curve", help="success rate of every checkpoint of a run (writes curve.csv)")
-    curve.add_argument("run", help="a run folder")
+    curve.add_argument("run_dir", metavar="RUN", help="a run folder")
     curve.add_argument("--episodes", type=int, default=10, help="episodes per checkpoint (default 10)")
     curve.add_argument("--rate-hz", type=float, default=100.0, help="policy rate (default 100)")
     curve.set_defaults(run=_curve)

@@ -71,3 +71,11 @@ def test_learning_curve_scores_every_checkpoint(briefly_trained):
     assert 0.0 <= points[0].success_rate <= 1.0 and points[0].wall_time_s > 0
     lines = (briefly_trained / "curve.csv").read_text().splitlines()
     assert lines[0] == "step,wall_time_s,success_rate,mean_trial_time_s" and lines[1].startswith("128,")
+
+
+def test_curve_command_prints_one_line_per_checkpoint(briefly_trained, capsys):
+    from sim.cli import main
+
+    assert main(["curve", str(briefly_trained), "--episodes", "1", "--rate-hz", "20"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("step        128") and "success" in lines[0]
