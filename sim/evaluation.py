@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import pickle
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +38,7 @@ from sim import analysis, plots
 from sim.body import INDEPENDENT_JOINTS, MUSCLES, joint_name
 from sim.config import ConfigError, RunConfig, load_config, to_mapping
 from sim.env import SimUserEnv
+from sim.files import write_atomic
 from sim.report import write_report
 from sim.scene import BODY_PREFIX
 from sim.training import CHECKPOINTS, FINAL_NORMALIZATION, FINAL_POLICY, latest_checkpoint, library_versions, make_env
@@ -217,12 +217,6 @@ def _trial_table(rows: list[dict[str, Any]]) -> analysis.TrialTable:
     )  # fmt: skip
 
 
-def _write_atomic(path: Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    write(tmp)
-    os.replace(tmp, path)
-
-
 def _analyse(recorder: _Recorder, out_dir: Path) -> dict[str, Any]:
     table = _trial_table(recorder.rows)
     results: dict[str, Any] = {}
@@ -307,7 +301,7 @@ def evaluate(
             writer.writeheader()
             writer.writerows(recorder.rows)
 
-    _write_atomic(out_dir / "trials.csv", write_trials)
+    write_atomic(out_dir / "trials.csv", write_trials)
     arrays: dict[str, Any] = {key: np.asarray(value, dtype=np.float32 if key not in ("episode", "trial") else np.int32)
               for key, value in recorder.steps.items()}  # fmt: skip
     arrays["joint_names"] = np.array(INDEPENDENT_JOINTS)
@@ -317,7 +311,7 @@ def evaluate(
         with open(tmp, "wb") as file:
             np.savez_compressed(file, **arrays)
 
-    _write_atomic(out_dir / "trajectories.npz", write_npz)
+    write_atomic(out_dir / "trajectories.npz", write_npz)
     rows = recorder.rows
     hits = [row for row in rows if row["hit"]]
     summary: dict[str, Any] = {
@@ -339,7 +333,7 @@ def evaluate(
         "config": to_mapping(loaded.config),
         "versions": library_versions(),
     }
-    _write_atomic(out_dir / "summary.json", lambda tmp: tmp.write_text(json.dumps(summary, indent=2) + "\n"))
+    write_atomic(out_dir / "summary.json", lambda tmp: tmp.write_text(json.dumps(summary, indent=2) + "\n"))
     write_report(out_dir, device_preview)
     return summary
 
@@ -386,5 +380,5 @@ def learning_curve(
             writer.writerow(["step", "wall_time_s", "success_rate", "mean_trial_time_s"])
             writer.writerows([p.step, p.wall_time_s, p.success_rate, p.mean_trial_time_s] for p in points)
 
-    _write_atomic(run_dir / "curve.csv", write)
+    write_atomic(run_dir / "curve.csv", write)
     return points

@@ -12,9 +12,7 @@ import base64
 import csv
 import html
 import json
-import os
 import textwrap
-from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -26,6 +24,7 @@ import matplotlib.image
 import matplotlib.pyplot as plt
 from matplotlib.backends.backend_pdf import PdfPages
 
+from sim.files import write_atomic
 from sim.plots import MOVEMENT_TIME_PLOT, plot_movement_time
 
 REPORT_HTML = "report.html"
@@ -188,15 +187,6 @@ def _write_pdf(tmp: Path, summary: dict[str, Any], plot_pngs: list[Path], previe
         info["CreationDate"] = datetime.now(UTC)
 
 
-def _write_atomic(path: Path, write: Callable[[Path], object]) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
 def write_report(results_dir: Path, device_preview_png: Path | None = None) -> tuple[Path, Path]:
     """Write ``report.html`` and ``report.pdf`` of the evaluation in ``results_dir`` and return their paths."""
     summary = json.loads((results_dir / "summary.json").read_text())
@@ -209,6 +199,6 @@ def write_report(results_dir: Path, device_preview_png: Path | None = None) -> t
     preview_bytes = preview.read_bytes() if preview is not None else None
     html_path, pdf_path = results_dir / REPORT_HTML, results_dir / REPORT_PDF
     document = _html(summary, plot_svgs, preview_bytes)
-    _write_atomic(html_path, lambda tmp: tmp.write_text(document, encoding="utf-8"))
-    _write_atomic(pdf_path, lambda tmp: _write_pdf(tmp, summary, plot_pngs, preview))
+    write_atomic(html_path, lambda tmp: tmp.write_text(document, encoding="utf-8"))
+    write_atomic(pdf_path, lambda tmp: _write_pdf(tmp, summary, plot_pngs, preview))
     return html_path, pdf_path

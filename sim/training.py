@@ -40,6 +40,7 @@ from torch import nn
 
 from sim.config import ConfigError, RunConfig, dump_config
 from sim.env import SimUserEnv
+from sim.files import write_atomic
 from sim.vec_env import BatchVecEnv
 
 CHECKPOINTS = "checkpoints"
@@ -278,17 +279,11 @@ def save_checkpoint(model: BaseAlgorithm, run_dir: Path) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     step = model.num_timesteps
     path = folder / f"step_{step}.zip"
-    _atomic(path, lambda tmp: model.save(tmp))
+    write_atomic(path, lambda tmp: model.save(tmp))
     normalization = model.get_vec_normalize_env()
     if normalization is not None:
-        _atomic(folder / f"vecnormalize_{step}.pkl", normalization.save)
+        write_atomic(folder / f"vecnormalize_{step}.pkl", lambda tmp: normalization.save(str(tmp)))
     return path
-
-
-def _atomic(path: Path, write: Callable[[str], Any]) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
-    write(str(tmp))
-    os.replace(tmp, path)
 
 
 def latest_checkpoint(run_dir: Path) -> tuple[int, Path] | None:
@@ -375,8 +370,8 @@ def train(
             model.learn(total_timesteps=remaining, callback=CallbackList([callback]), reset_num_timesteps=False)
         if not callback.stopped:
             policy = run_dir / FINAL_POLICY
-            _atomic(policy, lambda tmp: model.save(tmp))
-            _atomic(run_dir / FINAL_NORMALIZATION, env.save)
+            write_atomic(policy, lambda tmp: model.save(tmp))
+            write_atomic(run_dir / FINAL_NORMALIZATION, lambda tmp: env.save(str(tmp)))
     finally:
         save_checkpoint(model, run_dir)
         env.close()
