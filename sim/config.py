@@ -76,6 +76,11 @@ class TrainingSettings:
     normalize_observations: bool = True
     normalize_rewards: bool = True
     tensorboard: bool = False
+    init_from: str = ""
+    """A run folder or shipped user (e.g. ``"pointing"``) whose policy weights and observation
+    normalisation start this run instead of random ones: fine-tuning with new hyperparameters or
+    task parameters, or reusing a trained controller for a related task (paper §5.2). Its
+    observation and action spaces must match this run's."""
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ summary and plots (paper §4.2).
   replay), ``joint_angles_rad`` (the 5 DoF), ``fingertip_m``, ``fingertip_velocity_m_per_s``,
   ``activation`` (26 muscles), ``target_m``, ``target_radius_m``, plus ``joint_names`` and
   ``muscle_names``;
+- ``model.mjb``: the compiled scene the episodes ran in (arm, task objects, device), for replay;
 - ``summary.json``: success rate, trial and movement times, Fitts fit, effective throughput,
   effort, the minimum-jerk comparison, and the user, config, seed and library versions;
 - ``plots/``: ``fitts``, ``projected_by_width``, ``min_jerk`` and ``movement_time``, each as SVG and PNG;
@@ -312,6 +313,8 @@ def evaluate(
             np.savez_compressed(file, **arrays)
 
     write_atomic(out_dir / "trajectories.npz", write_npz)
+    # The compiled scene (arm, task objects, device) that the replay viewer draws the qpos on.
+    write_atomic(out_dir / "model.mjb", lambda tmp: mujoco.mj_saveModel(recorder.env.model, str(tmp)))
     rows = recorder.rows
     hits = [row for row in rows if row["hit"]]
     summary: dict[str, Any] = {

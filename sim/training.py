@@ -14,6 +14,7 @@ the metrics log and the curriculum are each one callback.
 
 from __future__ import annotations
 
+import copy
 import importlib.util
 import itertools
 import json
@@ -312,6 +313,32 @@ def _wrap(vec: VecEnv, config: RunConfig) -> VecNormalize:
     )
 
 
+def _initialise_from(model: PPO, env: VecNormalize, source: str) -> None:
+    """Copy a trained user's policy weights and observation statistics into a fresh model."""
+    from sim.evaluation import load_user  # evaluation imports this module
+
+    user = load_user(source)
+    for name in ("observation_space", "action_space"):
+        theirs, ours = getattr(user.policy, name), getattr(model, name)
+        if theirs != ours:
+            raise ConfigError(
+                f"training.init_from = {source!r}: its {name.replace('_', ' ')} {theirs} differs from this "
+                f"run's {ours}; use the same task and perception, or train from scratch"
+            )
+    try:
+        model.policy.load_state_dict(user.policy.policy.state_dict())
+    except RuntimeError as error:
+        raise ConfigError(
+            f"training.init_from = {source!r}: its network does not match this run's ppo settings "
+            f"(net_arch, vector_features, cnn_features): {str(error).splitlines()[0]}"
+        ) from None
+    if user.normalization is not None and env.norm_obs:
+        env.obs_rms = copy.deepcopy(user.normalization.obs_rms)
+    if user.normalization is not None and env.norm_reward:
+        # The value head was trained on returns scaled by these statistics.
+        env.ret_rms = copy.deepcopy(user.normalization.ret_rms)
+
+
 @dataclass(frozen=True)
 class TrainResult:
     steps_done: int
@@ -361,6 +388,8 @@ def train(
     else:
         env = _wrap(vec, config)
         model = make_model(config, env, run_dir)
+        if config.training.init_from:
+            _initialise_from(model, env, config.training.init_from)
     callback = TrainingCallback(config, run_dir, list(hooks or []), stop)
     start = time.perf_counter()
     remaining = config.training.total_steps - model.num_timesteps

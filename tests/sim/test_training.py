@@ -1,11 +1,15 @@
+import dataclasses
 import json
 import math
+import pickle
 import threading
 
+import numpy as np
 import pytest
+import torch
 from stable_baselines3 import PPO
 
-from sim.config import ConfigError, CurriculumPoint, PPOSettings, RunConfig, TrainingSettings
+from sim.config import ConfigError, CurriculumPoint, PerceptionSettings, PPOSettings, RunConfig, TrainingSettings
 from sim.training import Curriculum, latest_checkpoint, train
 
 ROLLOUT = 2 * 64  # n_envs * n_steps below
@@ -85,3 +89,40 @@ def test_refuses_to_overwrite_a_run_or_resume_with_another_config(tmp_path):
         train(tiny_config(total_steps=ROLLOUT), tmp_path)
     with pytest.raises(ConfigError, match="differs"):
         train(tiny_config(total_steps=2 * ROLLOUT), tmp_path, resume=True)
+
+
+def test_init_from_starts_a_new_run_with_a_trained_users_weights_and_statistics(tmp_path):
+    source = tmp_path / "source"
+    train(tiny_config(total_steps=ROLLOUT), source)
+    base = tiny_config()
+    config = dataclasses.replace(
+        base, training=dataclasses.replace(base.training, total_steps=0, init_from=str(source))
+    )
+    train(config, tmp_path / "tuned")
+    trained, tuned = (PPO.load(folder / "policy.zip", device="cpu") for folder in (source, tmp_path / "tuned"))
+    fresh = train(dataclasses.replace(config, training=dataclasses.replace(config.training, init_from="")),
+                  tmp_path / "fresh")  # fmt: skip
+    fresh_model = PPO.load(fresh.policy, device="cpu")
+    for name, weights in trained.policy.state_dict().items():
+        assert torch.equal(weights, tuned.policy.state_dict()[name]), name
+    assert any(not torch.equal(w, fresh_model.policy.state_dict()[n]) for n, w in trained.policy.state_dict().items())
+    with open(source / "vecnormalize.pkl", "rb") as a, open(tmp_path / "tuned" / "vecnormalize.pkl", "rb") as b:
+        source_stats, tuned_stats = pickle.load(a), pickle.load(b)
+    assert source_stats.obs_rms["proprioception"].count == tuned_stats.obs_rms["proprioception"].count > 1
+    np.testing.assert_array_equal(
+        source_stats.obs_rms["proprioception"].mean, tuned_stats.obs_rms["proprioception"].mean
+    )
+
+
+def test_init_from_refuses_a_user_with_other_spaces_or_another_network(tmp_path):
+    source = tmp_path / "source"
+    train(tiny_config(total_steps=ROLLOUT), source)
+    base = tiny_config()
+    training = dataclasses.replace(base.training, total_steps=0, init_from=str(source))
+    with pytest.raises(ConfigError, match="observation space"):
+        train(dataclasses.replace(base, training=training, perception=PerceptionSettings(tactile=True)), tmp_path / "a")
+    with pytest.raises(ConfigError, match="does not match this run's ppo settings"):
+        ppo = dataclasses.replace(base.ppo, net_arch=(16, 16))
+        train(dataclasses.replace(base, training=training, ppo=ppo), tmp_path / "b")
+    with pytest.raises(ConfigError, match="no run folder or shipped user"):
+        train(dataclasses.replace(base, training=dataclasses.replace(training, init_from="nobody")), tmp_path / "c")
