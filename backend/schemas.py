@@ -73,6 +73,43 @@ class TrainJobIn(BaseModel):
     )
 
 
+#: How far from the shoulder a device may sit, per axis, in metres.
+_DEVICE_REACH_M = 2.0
+#: MJCF names the API accepts as target sites.
+_SITE_NAME = re.compile(r"[^\x00-\x1f]{1,200}")
+
+Metres = Annotated[float, Field(ge=-_DEVICE_REACH_M, le=_DEVICE_REACH_M)]
+Degrees = Annotated[float, Field(ge=-360, le=360)]
+
+
+class DevicePlacementIn(BaseModel):
+    """One of your devices, where it sits in front of the simulated user, and which of its sites are targets."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    id: UUID = Field(description="A device from POST /api/v1/devices.")
+    position_m: tuple[Metres, Metres, Metres] = Field(
+        default=(0.55, -0.10, 0.0),
+        description=(
+            "Where the device's origin sits relative to the user's right shoulder, in metres: forward, left, up. "
+            "The default is the centre of the paper's target plane."
+        ),
+    )
+    euler_deg: tuple[Degrees, Degrees, Degrees] = Field(
+        default=(0.0, 0.0, 0.0), description="The device's orientation as MJCF euler angles (x, y, z), in degrees."
+    )
+    target_sites: list[Annotated[str, Field(pattern=_SITE_NAME.pattern)]] | None = Field(
+        default=None,
+        min_length=1,
+        max_length=100,
+        description=(
+            "Names of the device's sites that are pointing targets (a target's radius is its site's size). "
+            "Unset: every site whose name starts with 'target'."
+        ),
+        examples=[["target_play", "target_stop"]],
+    )
+
+
 class EvaluateTaskIn(BaseModel):
     """What to evaluate and how (as `simuser evaluate` takes it)."""
 
@@ -86,8 +123,15 @@ class EvaluateTaskIn(BaseModel):
     rate_hz: float = Field(
         default=100.0, ge=20, le=500, description="Policy (control) rate during the evaluation, in Hz."
     )
-    variant: Literal["random", "iso"] | None = Field(
-        default=None, description="Target layout; unset: the one the user was trained with."
+    variant: Literal["random", "iso", "device"] | None = Field(
+        default=None,
+        description=(
+            "Target layout: 'random' on the paper's plane, 'iso' (ISO 9241-9 circle) or 'device' (the device's "
+            "target sites). Unset: 'device' with a device, else the one the user was trained with."
+        ),
+    )
+    device: DevicePlacementIn | None = Field(
+        default=None, description="A device to evaluate on; its target sites are the targets unless variant says else."
     )
     seed: int = Field(default=0, ge=0, le=2**31 - 1, description="Seed of the episodes.")
 
@@ -100,6 +144,12 @@ class EvaluateTaskIn(BaseModel):
             return str(UUID(value))
         except ValueError:
             raise ValueError("must be 'shipped:<name>' or the id of a training job") from None
+
+    @model_validator(mode="after")
+    def _device_variant_needs_a_device(self) -> Self:
+        if self.variant == "device" and self.device is None:
+            raise ValueError("variant 'device' takes its targets from a device: give device.id")
+        return self
 
     @property
     def training_job_id(self) -> str | None:

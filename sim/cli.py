@@ -53,8 +53,15 @@ def _evaluate(args: argparse.Namespace) -> None:
     from sim.evaluation import evaluate
 
     out = Path(args.out)
-    summary = evaluate(args.user, out, episodes=args.episodes, rate_hz=args.rate_hz, variant=args.task_variant,
-                       seed=args.seed)  # fmt: skip
+    task_params: dict[str, object] = {}
+    if args.device is not None:
+        if not Path(args.device).is_file():
+            raise FileNotFoundError(f"no device file {args.device}")
+        task_params = {"device_path": str(Path(args.device).resolve()), "device_position_m": args.device_position,
+                       "device_euler_deg": args.device_euler, "target_sites": args.target_sites or ()}  # fmt: skip
+    variant = args.task_variant or ("device" if args.device is not None else None)
+    summary = evaluate(args.user, out, episodes=args.episodes, rate_hz=args.rate_hz, variant=variant,
+                       seed=args.seed, task_params=task_params)  # fmt: skip
     fitts = summary.get("fitts", {})
     fitts_text = (
         f"Fitts a = {fitts['a_s']:.3f} s, b = {fitts['b_s_per_bit']:.3f} s/bit, R² = {fitts['r_squared']:.3f}"
@@ -65,6 +72,14 @@ def _evaluate(args: argparse.Namespace) -> None:
         f"{summary['trials']} trials, success rate {summary['success_rate']:.2%}, "
         f"mean trial time {summary['mean_trial_time_s']:.3f} s; {fitts_text}; results in {out}"
     )
+
+
+def _three_numbers(text: str) -> tuple[float, float, float]:
+    try:
+        x, y, z = (float(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not three comma-separated numbers") from None
+    return x, y, z
 
 
 def _curve(args: argparse.Namespace) -> None:
@@ -104,7 +119,17 @@ def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = 
     evaluate.add_argument("user", help="a run folder or the name of a shipped user (e.g. pointing)")
     evaluate.add_argument("--episodes", type=int, default=100, help="episodes to run (default 100)")
     evaluate.add_argument("--rate-hz", type=float, default=100.0, help="policy rate (default 100, the paper's)")
-    evaluate.add_argument("--task-variant", choices=["random", "iso"], help="task variant (default: as trained)")
+    evaluate.add_argument("--task-variant", choices=["random", "iso", "device"],
+                          help="task variant (default: as trained; 'device' with --device)")  # fmt: skip
+    evaluate.add_argument(
+        "--device", metavar="FILE", help="a device (MJCF .xml or .zip) whose target* sites are the targets"
+    )
+    evaluate.add_argument("--device-position", type=_three_numbers, default=(0.55, -0.1, 0.0), metavar="X,Y,Z",
+                          help="device origin from the right shoulder: forward,left,up in m")  # fmt: skip
+    evaluate.add_argument("--device-euler", type=_three_numbers, default=(0.0, 0.0, 0.0), metavar="RX,RY,RZ",
+                          help="device orientation, MJCF euler angles in degrees (default 0,0,0)")  # fmt: skip
+    evaluate.add_argument("--target-sites", type=lambda text: tuple(text.split(",")), metavar="A,B,...",
+                          help="the device's sites that are targets (default: every site named target*)")  # fmt: skip
     evaluate.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
     evaluate.add_argument("--out", required=True, help="folder for the results")
     evaluate.set_defaults(run=_evaluate)

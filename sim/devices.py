@@ -616,6 +616,27 @@ def compile_device(files: dict[str, bytes], main: str) -> DeviceSummary:
     return _compiled(files, main)[2]
 
 
+def load_device_spec(path: Path) -> Any:
+    """A stored upload (an MJCF ``.xml`` or a ``.zip`` bundle, told apart by the file's suffix) as an
+    ``mujoco.MjSpec`` whose meshes and textures come from the bundle alone.
+
+    The bundle is checked again as at upload (:func:`read_bundle`, :func:`check_mjcf`), so a file that
+    was changed on disk cannot make MuJoCo read outside it.
+    """
+    import mujoco
+
+    files = read_bundle(path.name, path.read_bytes())
+    main = check_mjcf(files)
+    assets = {posixpath.basename(name): data for name, data in files.items()}
+    try:
+        spec = mujoco.MjSpec.from_string(files[main].decode("utf-8"), assets=assets)
+        # Compiling once checks the bundle and loads its assets into the spec before it is attached elsewhere.
+        spec.compile()
+    except ValueError as error:
+        raise DeviceRejected(f"the model does not compile: {_one_line_without_paths(str(error))}") from None
+    return spec
+
+
 def encode_png(rgb: Any) -> bytes:
     """An (H, W, 3) uint8 image as PNG bytes (8-bit RGB, no filtering), without an imaging library."""
     height, width, _ = rgb.shape

@@ -23,8 +23,10 @@ summary and plots (paper §4.2).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import pickle
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -172,8 +174,21 @@ def _normalize(user: User, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return obs if user.normalization is None else user.normalization.normalize_obs(obs)  # type: ignore[return-value]
 
 
-def run_episodes(user: User, episodes: int, rate_hz: float, variant: str | None, seed: int) -> _Recorder:
-    params = dict(user.config.task_params)
+EpisodeProgress = Callable[[int, int], None]
+"""Called with (episodes done, episodes in all) after each evaluation episode."""
+
+
+def run_episodes(
+    user: User,
+    episodes: int,
+    rate_hz: float,
+    variant: str | None,
+    seed: int,
+    *,
+    task_params: dict[str, Any] | None = None,
+    progress: EpisodeProgress | None = None,
+) -> _Recorder:
+    params = {**user.config.task_params, **(task_params or {})}
     if variant is not None:
         params["variant"] = variant
     # One observation at a time: extra torch threads only spin and steal the core from the physics.
@@ -199,6 +214,8 @@ def run_episodes(user: User, episodes: int, rate_hz: float, variant: str | None,
                 trial_index += 1
                 trial = recorder.open_trial(episode, trial_index, time_s)
             recorder.record_step(trial, time_s)
+        if progress is not None:
+            progress(episode + 1, episodes)
     env.close()
     return recorder
 
@@ -284,17 +301,20 @@ def evaluate(
     rate_hz: float = 100.0,
     variant: str | None = None,
     seed: int = 0,
+    task_params: dict[str, Any] | None = None,
     device_preview: Path | None = None,
+    progress: EpisodeProgress | None = None,
 ) -> dict[str, Any]:
     """Run ``episodes`` deterministic episodes and write the files described in the module docstring.
 
-    ``device_preview`` is a PNG of the device the user worked with, shown in the reports.
+    ``task_params`` override the task parameters the user was trained with (a device and its
+    targets, for instance); ``device_preview`` is a PNG of the device, shown in the reports.
     """
     if episodes < 1:
         raise ConfigError("episodes must be at least 1")
     loaded = load_user(user)
     out_dir.mkdir(parents=True, exist_ok=True)
-    recorder = run_episodes(loaded, episodes, rate_hz, variant, seed)
+    recorder = run_episodes(loaded, episodes, rate_hz, variant, seed, task_params=task_params, progress=progress)
 
     def write_trials(tmp: Path) -> None:
         with open(tmp, "w", newline="") as file:
@@ -323,6 +343,7 @@ def evaluate(
         "rate_hz": rate_hz,
         "variant": variant or loaded.config.task_params.get("variant", "random"),
         "seed": seed,
+        "task_params": _shown_task_params(recorder.env.task.config),
         "trials": len(rows),
         "hits": len(hits),
         "success_rate": len(hits) / len(rows) if rows else 0.0,
@@ -339,6 +360,14 @@ def evaluate(
     write_atomic(out_dir / "summary.json", lambda tmp: tmp.write_text(json.dumps(summary, indent=2) + "\n"))
     write_report(out_dir, device_preview)
     return summary
+
+
+def _shown_task_params(config: Any) -> dict[str, Any]:
+    """The task parameters the episodes ran with, a device by its file name (not a server path)."""
+    shown = {f.name: getattr(config, f.name) for f in dataclasses.fields(config)}
+    if shown.get("device_path"):
+        shown["device_path"] = Path(shown["device_path"]).name
+    return {name: list(value) if isinstance(value, tuple) else value for name, value in shown.items()}
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,9 @@
 """The report of an evaluation folder: ``report.html`` (self-contained) and ``report.pdf``.
 
 Both show the headline figures of ``summary.json`` (success rate, trial and movement times, Fitts fit,
-throughput, error rate, effort), a histogram of the hit trials' movement times (drawn into ``plots/`` as
-``movement_time.svg``/``.png`` if missing), every plot in ``plots/``, the device preview when there is one,
-and the config, seed and library versions.
+throughput, error rate, effort; or a task's own ``figures``), a histogram of the hit trials' movement times
+(drawn into ``plots/`` as ``movement_time.svg``/``.png`` if missing and the trials have movement times), every
+plot in ``plots/``, the device preview when there is one, and the config, seed and library versions.
 """
 
 from __future__ import annotations
@@ -45,6 +45,8 @@ def _number(value: Any, unit: str = "", digits: int = 3) -> str:
 
 def headline_figures(summary: dict[str, Any]) -> list[tuple[str, str]]:
     """The report's table of figures as (label, formatted value), in reading order."""
+    if "figures" in summary:  # the tasks beyond pointing name their own figures (sim.evaluations)
+        return [(str(label), str(value)) for label, value in summary["figures"].items()]
     fitts = summary.get("fitts") or {}
     throughput = summary.get("throughput") or {}
     effort = summary.get("effort") or {}
@@ -68,11 +70,15 @@ def headline_figures(summary: dict[str, Any]) -> list[tuple[str, str]]:
     ]
 
 
-def _hit_movement_times_s(trials_csv: Path) -> list[float]:
+def _hit_movement_times_s(trials_csv: Path) -> list[float] | None:
+    """None for a table without movement times (the tasks beyond pointing)."""
     if not trials_csv.is_file():
         return []
     with open(trials_csv, newline="") as file:
-        return [float(row["movement_time_s"]) for row in csv.DictReader(file) if row.get("hit") == "1"]
+        reader = csv.DictReader(file)
+        if "movement_time_s" not in (reader.fieldnames or ()):
+            return None
+        return [float(row["movement_time_s"]) for row in reader if row.get("hit") == "1"]
 
 
 def _inline_svg(path: Path) -> str:
@@ -101,6 +107,7 @@ def _html(summary: dict[str, Any], plot_svgs: list[Path], preview_png: bytes | N
         for name, version in (summary.get("versions") or {}).items()
     )
     config = escape(json.dumps(summary.get("config", {}), indent=2, sort_keys=True))
+    task_params = escape(json.dumps(summary.get("task_params", {}), indent=2, sort_keys=True))
     title = escape(f"Evaluation of {summary.get('user', 'a user')}")
     setup = escape(
         f"{summary.get('episodes', '?')} episodes at {summary.get('rate_hz', '?')} Hz, "
@@ -129,7 +136,9 @@ pre {{ background: #f6f6f6; padding: 1em; overflow-x: auto; }}
 {preview}
 <h2>Plots</h2>
 {plots}
-<h2>Config</h2>
+<h2>Task as evaluated</h2>
+<pre>{task_params}</pre>
+<h2>Config the user was trained with</h2>
 <pre>{config}</pre>
 <h2>Library versions</h2>
 <table>
@@ -160,8 +169,9 @@ def _image_page(pdf: PdfPages, title: str, png: Path) -> None:
 def _write_pdf(tmp: Path, summary: dict[str, Any], plot_pngs: list[Path], preview_png: Path | None) -> None:
     figures = headline_figures(summary)
     width = max(len(label) for label, _ in figures)
-    details = json.dumps({"seed": summary.get("seed"), "config": summary.get("config", {}),
-                          "versions": summary.get("versions", {})}, indent=2, sort_keys=True)  # fmt: skip
+    details = json.dumps({"seed": summary.get("seed"), "task_as_evaluated": summary.get("task_params", {}),
+                          "config": summary.get("config", {}), "versions": summary.get("versions", {})},
+                         indent=2, sort_keys=True)  # fmt: skip
     detail_lines = [
         wrapped for line in details.splitlines() for wrapped in textwrap.wrap(line, TEXT_WRAP_CHARS) or [""]
     ]
@@ -192,7 +202,9 @@ def write_report(results_dir: Path, device_preview_png: Path | None = None) -> t
     summary = json.loads((results_dir / "summary.json").read_text())
     plot_dir = results_dir / "plots"
     if not (plot_dir / f"{MOVEMENT_TIME_PLOT}.svg").is_file() or not (plot_dir / f"{MOVEMENT_TIME_PLOT}.png").is_file():
-        plot_movement_time(_hit_movement_times_s(results_dir / "trials.csv"), plot_dir)
+        movement_times = _hit_movement_times_s(results_dir / "trials.csv")
+        if movement_times is not None:
+            plot_movement_time(movement_times, plot_dir)
     plot_svgs = sorted(plot_dir.glob("*.svg"))
     plot_pngs = sorted(plot_dir.glob("*.png"))
     preview = device_preview_png if device_preview_png is not None and device_preview_png.is_file() else None

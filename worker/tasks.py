@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import shutil
 import threading
+import time
 from pathlib import Path
 from types import TracebackType
 from typing import Any, cast
@@ -114,6 +115,10 @@ class Heartbeat:
         self._thread.join()
 
 
+class _Stopped(Exception):
+    """An evaluation saw the stop flag between two episodes."""
+
+
 @shared_task(
     name=RUN_JOB,
     bind=True,
@@ -141,6 +146,8 @@ def run_job(self: JobTask, job_id: str) -> None:
                 _train(claim, files, beat)
             else:
                 _evaluate(claim, files, beat, sessions, app.settings.artifacts_dir)
+        except _Stopped:
+            pass  # cancelled: `finish` keeps the job cancelled and stamps its end
         except SoftTimeLimitExceeded:
             status, error = JobStatus.FAILED, f"ran past the soft time limit of {soft_limit_s:g} s"
         except (ConfigError, JobError) as raised:
@@ -178,16 +185,57 @@ def _evaluate(
     device_preview = _device_preview(claim.device_id, sessions, artifacts_dir)
     if files.results_dir.exists():
         shutil.rmtree(files.results_dir)
+    files.results_dir.mkdir(parents=True)
+    variant, task_params = task.get("variant"), {}
+    placement = task.get("device")
+    if placement is not None:
+        # The results keep their own copy: the replay and a rerun still work once the upload is deleted.
+        device_path = _copy_device(claim.device_id, sessions, artifacts_dir, files.results_dir)
+        variant = variant or "device"
+        task_params = {
+            "device_path": str(device_path),
+            "device_position_m": placement["position_m"],
+            "device_euler_deg": placement["euler_deg"],
+            "target_sites": placement.get("target_sites") or (),
+        }
+    episodes = int(task["episodes"])
+    beat.record(episodes_done=0, total_episodes=episodes)
+    started = time.monotonic()
+
+    def record_episode(done: int, total: int) -> None:
+        eta = (time.monotonic() - started) / done * (total - done)
+        beat.record(episodes_done=done, total_episodes=total, eta_s=round(eta, 1))
+        if beat.stop.is_set():
+            raise _Stopped
+
     summary = evaluate(
         user,
         files.results_dir,
-        episodes=int(task["episodes"]),
+        episodes=episodes,
         rate_hz=float(task["rate_hz"]),
-        variant=task.get("variant"),
+        variant=variant,
         seed=int(task.get("seed", 0)),
+        task_params=task_params,
         device_preview=device_preview,
+        progress=record_episode,
     )
     beat.record(trials=summary["trials"], success_rate=summary["success_rate"])
+
+
+def _copy_device(device_id: str | None, sessions: sessionmaker[Session], artifacts_dir: Path, folder: Path) -> Path:
+    """The job's uploaded device, copied into ``folder`` under its kind's suffix (``device.xml`` or ``device.zip``)."""
+    device = None
+    if device_id is not None:
+        with sessions() as session:
+            device = session.get(Device, device_id)
+            if device is not None:
+                storage_key, filename = device.storage_key, device.filename
+    if device is None:
+        raise JobError(f"device {device_id} was deleted after the job was submitted; submit the job again")
+    suffix = ".zip" if filename.lower().endswith(".zip") else ".xml"
+    path = folder / f"device{suffix}"
+    shutil.copyfile(ArtifactStore(artifacts_dir).path(storage_key), path)
+    return path
 
 
 def _user_folder(user: str, owner_id: int, sessions: sessionmaker[Session], artifacts_dir: Path) -> Path:

@@ -21,7 +21,7 @@ from celery import Celery
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
-from backend.models import Job, JobKind, JobStatus, utc_now
+from backend.models import Device, Job, JobKind, JobStatus, utc_now
 from backend.schemas import EvaluateTaskIn, JobState
 from backend.services.devices import CHECKER_ERROR_PREFIX
 from worker.app import enqueue_job
@@ -37,6 +37,8 @@ RESULT_FILES = {
     "report.html": REPORT_HTML,
     "report.pdf": REPORT_PDF,
 }
+#: Sites named so are pointing targets (`sim.tasks.pointing.TARGET_SITE_PREFIX`; the server does not import sim).
+TARGET_SITE_PREFIX = "target"
 _FINISHED = (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
 
 
@@ -121,8 +123,33 @@ def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task:
             raise JobRejected(f"no training job {source_id} in your account")
         if source.status != JobStatus.SUCCEEDED:
             raise JobRejected(f"training job {source_id} is {source.status}; evaluate it once it has succeeded")
-    job = Job(owner_id=owner_id, kind=JobKind.EVALUATE.value, config=task.model_dump(mode="json"))
+    device_id = None
+    if task.device is not None:
+        device_id = str(task.device.id)
+        _check_device_targets(session, owner_id, device_id, task)
+    job = Job(owner_id=owner_id, kind=JobKind.EVALUATE.value, config=task.model_dump(mode="json"), device_id=device_id)
     return _submit(session, queue, job)
+
+
+def _check_device_targets(session: Session, owner_id: int, device_id: str, task: EvaluateTaskIn) -> None:
+    """The device must be the owner's, and have the target sites the evaluation points at."""
+    device = session.get(Device, device_id)
+    if device is None or device.owner_id != owner_id:
+        raise JobRejected(f"no device {device_id} in your account; upload it with POST /api/v1/devices")
+    if task.variant not in (None, "device"):
+        return
+    assert task.device is not None
+    sites = list(device.summary.get("sites", []))
+    listed = ", ".join(sites) if sites else "none"
+    if task.device.target_sites is not None:
+        missing = [name for name in task.device.target_sites if name not in sites]
+        if missing:
+            raise JobRejected(f"device {device_id} has no site {', '.join(map(repr, missing))}; its sites: {listed}")
+    elif not any(name.startswith(TARGET_SITE_PREFIX) for name in sites):
+        raise JobRejected(
+            f"device {device_id} has no site named {TARGET_SITE_PREFIX}*; name its target sites so, or list them in "
+            f"device.target_sites (its sites: {listed})"
+        )
 
 
 def _submit(session: Session, queue: Celery, job: Job) -> Job:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal
 
 import mujoco
@@ -26,14 +27,26 @@ from sim.tasks.base import TaskStep
 
 TARGET_GEOM_GROUP = 2
 """Geom group of task objects; the eye camera draws it."""
+DEVICE_PREFIX = "device/"
+"""Prefix of the device's names inside the task (so ``pointing/device/<name>`` in the scene)."""
+TARGET_SITE_PREFIX = "target"
+"""Sites whose names start with this are a device's targets unless ``target_sites`` names them."""
+
+
+@dataclass(frozen=True)
+class SiteTarget:
+    name: str
+    position: np.ndarray
+    radius_m: float
 
 
 @dataclass(frozen=True)
 class PointingConfig:
     """Pointing task parameters; defaults are the paper's (§4.2)."""
 
-    variant: Literal["random", "iso"] = "random"
-    """``random``: targets anywhere on the plane; ``iso``: ISO 9241-9 circle, for evaluation."""
+    variant: Literal["random", "iso", "device"] = "random"
+    """``random``: targets anywhere on the plane; ``iso``: ISO 9241-9 circle, for evaluation;
+    ``device``: the device's target sites, one at random per trial."""
     plane_offset_forward_m: float = 0.55
     """Distance of the target plane's centre in front of the shoulder."""
     plane_offset_right_m: float = 0.10
@@ -59,10 +72,27 @@ class PointingConfig:
     iso_target_radius_m: float = 0.05
     iso_circle_radius_m: float = 0.15
     """Radius of the ISO circle, centred on the target plane."""
+    device_path: str = ""
+    """An uploaded device (an MJCF ``.xml`` or a ``.zip`` bundle) placed in the scene; empty: none.
+    The eye sees it; the arm passes through it (mid-air pointing has no contacts)."""
+    device_position_m: tuple[float, float, float] = (0.55, -0.10, 0.0)
+    """Where the device's origin sits relative to the right shoulder: forward, left, up."""
+    device_euler_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """The device's orientation as MJCF euler angles (x, y, z, rotating axes), in degrees."""
+    target_sites: tuple[str, ...] = ()
+    """With ``variant = "device"``: the names of the device's sites that are targets (a target's
+    radius is its site's size); empty: every site whose name starts with ``target``."""
 
     def __post_init__(self) -> None:
-        if self.variant not in ("random", "iso"):
-            raise ValueError(f"unknown pointing variant {self.variant!r}; valid: 'random', 'iso'")
+        # TOML and JSON give lists; the config must stay hashable (compiled scenes are cached by it).
+        for name in ("device_position_m", "device_euler_deg", "target_sites"):
+            object.__setattr__(self, name, tuple(getattr(self, name)))
+        if self.variant not in ("random", "iso", "device"):
+            raise ValueError(f"unknown pointing variant {self.variant!r}; valid: 'random', 'iso', 'device'")
+        if self.variant == "device" and not self.device_path:
+            raise ValueError("variant 'device' takes its targets from a device: set device_path")
+        if len(self.device_position_m) != 3 or len(self.device_euler_deg) != 3:
+            raise ValueError("device_position_m and device_euler_deg take three numbers each")
         if not 0 < self.target_radius_min_m <= self.target_radius_max_m:
             raise ValueError("need 0 < target_radius_min_m <= target_radius_max_m")
         if self.targets_per_episode < 1 or self.max_sampling_tries < 1 or self.iso_target_count < 2:
@@ -74,6 +104,32 @@ class PointingConfig:
 def shaped_reward(distance_to_surface_m: float, distance_scale: float) -> float:
     """The 'otherwise' branch of eq. (4): negative, approaching 0 at the target's surface."""
     return (math.exp(-distance_to_surface_m * distance_scale) - 1.0) / distance_scale
+
+
+def device_targets(model: mujoco.MjModel, prefix: str, names: tuple[str, ...]) -> list[SiteTarget]:
+    """The device's target sites (``names``, or every ``target*`` site) at the model's initial pose."""
+    sites = {
+        model.site(i).name.removeprefix(prefix): i for i in range(model.nsite) if model.site(i).name.startswith(prefix)
+    }
+    if names:
+        missing = [name for name in names if name not in sites]
+        if missing:
+            raise ValueError(
+                f"the device has no site {', '.join(map(repr, missing))}; its sites: {', '.join(sites) or 'none'}"
+            )
+        chosen = list(names)
+    else:
+        chosen = [name for name in sites if name.startswith(TARGET_SITE_PREFIX)]
+        if not chosen:
+            raise ValueError(
+                f"the device has no site named {TARGET_SITE_PREFIX}*; name its targets so or list them in "
+                f"target_sites (its sites: {', '.join(sites) or 'none'})"
+            )
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    return [
+        SiteTarget(name, data.site_xpos[sites[name]].copy(), float(model.site_size[sites[name], 0])) for name in chosen
+    ]
 
 
 def iso_order(count: int) -> list[int]:
@@ -99,6 +155,9 @@ class PointingTask:
         self._targets_done = 0
         self._inside_s = 0.0
         self._trial_s = 0.0
+        self._shoulder = landmarks.shoulder
+        self.site_targets: list[SiteTarget] = []
+        self.target_name = ""
 
     # -- scene --------------------------------------------------------------------------------
     @property
@@ -119,12 +178,25 @@ class PointingTask:
             contype=0,
             conaffinity=0,
         )
+        if c.device_path:
+            self._attach_device(spec)
         return spec
+
+    def _attach_device(self, spec: mujoco.MjSpec) -> None:
+        from sim.devices import load_device_spec  # only device scenes pay for the bundle checks
+
+        c = self.config
+        quat = np.zeros(4)
+        mujoco.mju_euler2Quat(quat, np.radians(c.device_euler_deg), "xyz")
+        frame = spec.worldbody.add_frame(pos=self._shoulder + np.array(c.device_position_m), quat=quat)
+        spec.attach(load_device_spec(Path(c.device_path)), prefix=DEVICE_PREFIX, frame=frame)
 
     def bind(self, model: mujoco.MjModel) -> None:
         body_id = model.body(self.prefix + "target").id
         self._mocap_id = int(model.body_mocapid[body_id])
         self._geom_id = model.geom(self.prefix + "target").id
+        if self.config.variant == "device":
+            self.site_targets = device_targets(model, self.prefix + DEVICE_PREFIX, self.config.target_sites)
 
     # -- episode ------------------------------------------------------------------------------
     def reset(self, model: mujoco.MjModel, state: SimState, rng: np.random.Generator) -> None:
@@ -142,6 +214,10 @@ class PointingTask:
             angle = 2 * math.pi * index / c.iso_target_count
             offset = c.iso_circle_radius_m * np.array([0.0, math.cos(angle), math.sin(angle)])
             position, radius = self._plane_centre + offset, c.iso_target_radius_m
+        elif c.variant == "device":
+            choices = [t for t in self.site_targets if t.name != self.target_name] or self.site_targets
+            site = choices[int(rng.integers(len(choices)))]
+            position, radius, self.target_name = site.position.copy(), site.radius_m, site.name
         else:
             position = self._sample_position(rng)
             for _ in range(c.max_sampling_tries - 1):

@@ -120,3 +120,10 @@ def test_check_device_that_runs_too_long_fails_without_a_verdict() -> None:
 )
 def test_display_filename_keeps_a_short_printable_base_name(client_name: str | None, shown: str) -> None:
     assert display_filename(client_name) == shown
+
+
+def test_the_server_picks_target_sites_by_the_prefix_the_task_uses() -> None:
+    from backend.services.jobs import TARGET_SITE_PREFIX
+    from sim.tasks.pointing import TARGET_SITE_PREFIX as task_prefix
+
+    assert task_prefix == TARGET_SITE_PREFIX

@@ -1,6 +1,7 @@
 import csv
 import json
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -79,3 +80,32 @@ def test_curve_command_prints_one_line_per_checkpoint(briefly_trained, capsys):
     assert main(["curve", str(briefly_trained), "--episodes", "1", "--rate-hz", "20"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert len(lines) == 1 and lines[0].startswith("step        128") and "success" in lines[0]
+
+
+def test_evaluate_command_on_a_device_points_at_its_target_sites(briefly_trained, tmp_path, capsys):
+    from sim.cli import main
+    from tests.sim.test_pointing import PANEL_XML
+
+    device = tmp_path / "panel.xml"
+    device.write_text(PANEL_XML)
+    out = tmp_path / "out"
+    argv = ["evaluate", str(briefly_trained), "--episodes", "1", "--rate-hz", "20", "--out", str(out),
+            "--device", str(device), "--device-position", "0.5,-0.1,0.05"]  # fmt: skip
+    assert main(argv) == 0
+    with open(out / "trials.csv") as file:
+        rows = list(csv.DictReader(file))
+    assert len(rows) == 3
+    assert {round(float(row["width_m"]), 6) for row in rows} <= {0.08, 0.14}  # the sites' diameters
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["variant"] == "device"
+    assert summary["task_params"]["device_path"] == "panel.xml"  # the file's name, never a server path
+    assert summary["task_params"]["device_position_m"] == [0.5, -0.1, 0.05]
+    model = mujoco.MjModel.from_binary_path(str(out / "model.mjb"))
+    assert model.site("pointing/device/target_play").id >= 0
+
+    assert main([*argv[:-4], "--device", str(device), "--target-sites", "logo,nope"]) == 1
+    assert capsys.readouterr().err.strip() == (
+        "simuser: error: the device has no site 'nope'; its sites: target_play, target_stop, logo"
+    )
+    assert main([*argv[:-4], "--device", str(tmp_path / "missing.xml")]) == 1
+    assert "no device file" in capsys.readouterr().err

@@ -161,3 +161,90 @@ def test_config_rejects_nonsense():
         PointingConfig(variant="grid")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="target_radius"):
         PointingConfig(target_radius_min_m=0.2, target_radius_max_m=0.1)
+
+
+PANEL_XML = """<mujoco model="panel">
+  <worldbody>
+    <body name="panel">
+      <geom type="box" size="0.01 0.2 0.15"/>
+      <site name="target_play" pos="-0.02 0.08 0.05" size="0.04"/>
+      <site name="target_stop" pos="-0.02 -0.08 -0.05" size="0.07"/>
+      <site name="logo" pos="-0.02 0 0.12" size="0.01"/>
+      <body name="dial" pos="-0.02 0 -0.1">
+        <joint name="dial" type="hinge" axis="1 0 0"/>
+        <geom type="sphere" size="0.02"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+@pytest.fixture
+def panel(tmp_path):
+    path = tmp_path / "panel.xml"
+    path.write_text(PANEL_XML)
+    return path
+
+
+def device_env(path, **params):
+    return SimUserEnv(task_config=PointingConfig(variant="device", device_path=str(path), **params), target=True)
+
+
+def test_device_sites_named_target_are_the_targets_where_the_placement_puts_them(panel):
+    shoulder = landmarks().shoulder
+    env = device_env(panel, device_position_m=[0.5, -0.1, 0.05], device_euler_deg=[0, 0, 90])
+    env.reset(seed=0)
+    targets = {t.name: t for t in env.task.site_targets}
+    assert list(targets) == ["target_play", "target_stop"]
+    # Rotated 90° about z, a site at local (x, y, z) lies at (-y, x, z) from the device's origin.
+    origin = shoulder + np.array([0.5, -0.1, 0.05])
+    np.testing.assert_allclose(targets["target_play"].position, origin + np.array([-0.08, -0.02, 0.05]), atol=1e-9)
+    np.testing.assert_allclose(targets["target_stop"].position, origin + np.array([0.08, -0.02, -0.05]), atol=1e-9)
+    assert (targets["target_play"].radius_m, targets["target_stop"].radius_m) == (0.04, 0.07)
+    seen = set()
+    for _ in range(6):
+        name = env.task.target_name
+        seen.add(name)
+        np.testing.assert_allclose(env.task.target_position, targets[name].position)
+        assert env.task.target_radius_m == targets[name].radius_m
+        outcome = step(env, env.task.target_position)  # inside: dwell until the hit brings the next target
+        while not outcome.events["new_target"]:
+            outcome = step(env, env.task.target_position)
+        assert env.task.target_name != name  # two sites: never the same one twice in a row
+    assert seen == {"target_play", "target_stop"}
+    assert env.model.joint("pointing/device/dial").qposadr[0] == 16  # after the arm's 16 joints
+    env.close()
+
+
+def test_named_target_sites_and_clear_errors_for_missing_ones(panel, tmp_path):
+    env = device_env(panel, target_sites=["logo"])
+    env.reset(seed=0)
+    assert [t.name for t in env.task.site_targets] == ["logo"]
+    assert env.task.target_radius_m == 0.01
+    env.close()
+    with pytest.raises(ValueError, match="no site 'nope'; its sites: target_play, target_stop, logo"):
+        device_env(panel, target_sites=["nope"])
+    plain = tmp_path / "plain.xml"
+    plain.write_text(PANEL_XML.replace('name="target_', 'name="key_'))
+    with pytest.raises(ValueError, match="no site named target"):
+        device_env(plain)
+    with pytest.raises(ValueError, match="set device_path"):
+        PointingConfig(variant="device")
+
+
+def test_a_device_beside_random_targets_changes_neither_the_arm_nor_the_targets(panel):
+    plain = SimUserEnv(target=True)
+    beside = SimUserEnv(task_config=PointingConfig(device_path=str(panel)), target=True)
+    first, _ = plain.reset(seed=4)
+    second, _ = beside.reset(seed=4)
+    for key in first:
+        np.testing.assert_array_equal(first[key], second[key])
+    action = np.full(26, 0.3, dtype=np.float32)
+    for _ in range(5):
+        first = plain.step(action)[0]
+        second = beside.step(action)[0]
+    np.testing.assert_allclose(first["proprioception"], second["proprioception"], atol=1e-9)
+    assert beside.model.nbody > plain.model.nbody
+    plain.close()
+    beside.close()
