@@ -110,6 +110,28 @@ class DevicePlacementIn(BaseModel):
     )
 
 
+class PointingParamsIn(BaseModel):
+    """Pointing parameters to evaluate with instead of the ones the user was trained with (paper §4.2 defaults)."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    dwell_time_s: float | None = Field(default=None, ge=0.02, le=5, description="Time inside a target that hits it.")
+    trial_timeout_s: float | None = Field(default=None, ge=0.5, le=30, description="A trial without a hit ends so.")
+    targets_per_episode: int | None = Field(default=None, ge=1, le=100)
+    target_radius_min_m: float | None = Field(default=None, ge=0.005, le=0.5, description="Random targets.")
+    target_radius_max_m: float | None = Field(default=None, ge=0.005, le=0.5, description="Random targets.")
+    iso_target_count: int | None = Field(default=None, ge=2, le=64, description="Targets on the ISO circle.")
+    iso_target_radius_m: float | None = Field(default=None, ge=0.005, le=0.5)
+    iso_circle_radius_m: float | None = Field(default=None, ge=0.02, le=0.5)
+
+    @model_validator(mode="after")
+    def _radii_in_order(self) -> Self:
+        low, high = self.target_radius_min_m, self.target_radius_max_m
+        if low is not None and high is not None and low > high:
+            raise ValueError("target_radius_min_m must not exceed target_radius_max_m")
+        return self
+
+
 class EvaluateTaskIn(BaseModel):
     """What to evaluate and how (as `simuser evaluate` takes it)."""
 
@@ -132,6 +154,10 @@ class EvaluateTaskIn(BaseModel):
     )
     device: DevicePlacementIn | None = Field(
         default=None, description="A device to evaluate on; its target sites are the targets unless variant says else."
+    )
+    task_params: PointingParamsIn = Field(
+        default_factory=PointingParamsIn,
+        description="Task parameters that differ from the trained user's; unset keep theirs.",
     )
     seed: int = Field(default=0, ge=0, le=2**31 - 1, description="Seed of the episodes.")
 

@@ -186,13 +186,14 @@ def _evaluate(
     if files.results_dir.exists():
         shutil.rmtree(files.results_dir)
     files.results_dir.mkdir(parents=True)
-    variant, task_params = task.get("variant"), {}
+    variant = task.get("variant")
+    task_params: dict[str, Any] = {k: v for k, v in (task.get("task_params") or {}).items() if v is not None}
     placement = task.get("device")
     if placement is not None:
         # The results keep their own copy: the replay and a rerun still work once the upload is deleted.
         device_path = _copy_device(claim.device_id, sessions, artifacts_dir, files.results_dir)
         variant = variant or "device"
-        task_params = {
+        task_params |= {
             "device_path": str(device_path),
             "device_position_m": placement["position_m"],
             "device_euler_deg": placement["euler_deg"],

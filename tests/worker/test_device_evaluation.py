@@ -133,3 +133,25 @@ def test_a_running_evaluation_stops_within_seconds_when_cancelled(stack: Stack) 
     final = stack.wait_for(stack.alice, job["id"], lambda job: job["status"] != "cancelling", timeout_s=30)
     assert final["status"] == "cancelled" and final["error"] is None and final["finished_at"] is not None
     assert 1 <= final["progress"]["episodes_done"] < 200
+
+
+@pytest.mark.slow
+def test_an_evaluation_can_change_the_task_parameters_the_user_was_trained_with(stack: Stack) -> None:
+    params = {"targets_per_episode": 3, "dwell_time_s": 0.2, "target_radius_min_m": 0.1, "target_radius_max_m": 0.12}
+    job = stack.submit(stack.alice, "evaluate", {"user": "shipped:pointing", "episodes": 2, "rate_hz": 20,
+                                                 "task_params": params})  # fmt: skip
+    done = stack.wait_until_finished(stack.alice, job["id"], timeout_s=120)
+    assert done["status"] == "succeeded", done
+    with stack.server.client(stack.alice) as client:
+        summary = client.get(f"/api/v1/jobs/{job['id']}/summary").json()
+        trials = list(csv.DictReader(io.StringIO(client.get(f"/api/v1/jobs/{job['id']}/trials.csv").text)))
+        refused = [
+            client.post(
+                "/api/v1/jobs", json={"kind": "evaluate", "task": {"user": "shipped:pointing", "task_params": bad}}
+            )
+            for bad in ({"target_radius_min_m": 0.2, "target_radius_max_m": 0.1}, {"dwell": 1}, {"dwell_time_s": 0})
+        ]
+    assert len(trials) == 6 and all(0.2 <= float(row["width_m"]) <= 0.24 for row in trials)
+    assert {k: summary["task_params"][k] for k in params} == params
+    assert [response.status_code for response in refused] == [422, 422, 422]
+    assert "target_radius_min_m must not exceed target_radius_max_m" in refused[0].json()["detail"][0]["msg"]
