@@ -62,6 +62,9 @@ def _evaluate(args: argparse.Namespace) -> None:
     variant = args.task_variant or ("device" if args.device is not None else None)
     summary = evaluate(args.user, out, episodes=args.episodes, rate_hz=args.rate_hz, variant=variant,
                        seed=args.seed, task_params=task_params)  # fmt: skip
+    if "headline" in summary:  # the tasks beyond pointing word their own results
+        print(f"{summary['headline']}; results in {out}")
+        return
     fitts = summary.get("fitts", {})
     fitts_text = (
         f"Fitts a = {fitts['a_s']:.3f} s, b = {fitts['b_s_per_bit']:.3f} s/bit, R² = {fitts['r_squared']:.3f}"

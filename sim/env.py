@@ -77,7 +77,7 @@ class SimUserEnv(gym.Env):
         target: observe the target's position relative to the eye and its radius directly
             (``target`` entry) — the fast-learning stand-in for seeing it; ``target_relative_to``
             is ``"eye"`` or ``"fingertip"``.
-        stateful: include the task's stateful information.
+        stateful: include the task's stateful information (if it has any).
         control: control mode, effort weight and motor noise.
         action_rate_hz: policy rate (paper: 20 Hz in training, 100 Hz in evaluation).
         body: arm build options.
@@ -145,7 +145,8 @@ class SimUserEnv(gym.Env):
             self.perceptions.append(Tactile(self.model, BODY_PREFIX))
         if target:
             self.perceptions.append(TargetPerception(self.model, self.task, target_relative_to, BODY_PREFIX))
-        if stateful:
+        # A task without stateful information (tracking, remote driving) adds no entry.
+        if stateful and self.task.stateful_space().shape != (0,):
             self.perceptions.append(StatefulInformation(self.task))
         if not self.perceptions:
             raise ValueError("the observation is empty: enable at least one perception module")
@@ -211,7 +212,7 @@ class SimUserEnv(gym.Env):
         reward = sum(outcome.reward_terms.values()) - effort_cost
         info: dict[str, Any] = {f"reward_{name}": value for name, value in outcome.reward_terms.items()}
         info.update(effort=effort, effort_cost=effort_cost, **outcome.events)
-        return self._observe(), float(reward), outcome.terminated, False, info
+        return self._observe(), float(reward), outcome.terminated, outcome.truncated, info
 
     def step(self, action: np.ndarray):
         effort = self.apply_action(action)

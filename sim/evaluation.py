@@ -313,6 +313,12 @@ def evaluate(
     if episodes < 1:
         raise ConfigError("episodes must be at least 1")
     loaded = load_user(user)
+    if loaded.config.task != "pointing":
+        # Tracking, choice reaction and remote driving: each task's own evaluation and files.
+        from sim.evaluations import evaluate_task  # it imports this module
+
+        return evaluate_task(loaded, out_dir, episodes=episodes, rate_hz=rate_hz, seed=seed, variant=variant,
+                             task_params=task_params, device_preview=device_preview, progress=progress)  # fmt: skip
     out_dir.mkdir(parents=True, exist_ok=True)
     recorder = run_episodes(loaded, episodes, rate_hz, variant, seed, task_params=task_params, progress=progress)
 

@@ -6,6 +6,7 @@ Every module declares its own observation space. The env composes the modules a 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, Protocol
 
@@ -204,7 +205,12 @@ TargetFrame = Literal["eye", "fingertip"]
 class TargetPerception:
     """The current target as the eye would judge it: its centre (m, world axes) relative to the eye
     or to the fingertip — what one sees of hand and target together — and its radius (m).
-    A stand-in for vision that learns much faster."""
+    A stand-in for vision that learns much faster.
+
+    A task whose goal moves or has more to it than one target (tracking: the target's velocity;
+    remote driving: the car relative to its parking box) appends ``target_details()``, a vector
+    of ``target_details_size`` values.
+    """
 
     key = "target"
 
@@ -217,19 +223,23 @@ class TargetPerception:
         # The eye hangs from the world body, so its local position is its world position.
         self._eye = model.cam_pos[model.camera(EYE_CAMERA).id].copy()
         self._fingertip = model.site(prefix + FINGERTIP_SITE).id if relative_to == "fingertip" else None
+        self._details = int(getattr(task, "target_details_size", 0))
+        self._target_details: Callable[[], np.ndarray] | None = getattr(task, "target_details", None)
 
     def space(self) -> spaces.Box:
-        return spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
+        return spaces.Box(-np.inf, np.inf, shape=(4 + self._details,), dtype=np.float32)
 
     def reset(self, model: mujoco.MjModel, physics: Physics) -> None:
         pass
 
     def observe(self, model: mujoco.MjModel, physics: Physics) -> np.ndarray:
         task = self._task
-        out = np.empty(4, dtype=np.float32)
+        out = np.empty(4 + self._details, dtype=np.float32)
         origin = self._eye if self._fingertip is None else physics.state.site_xpos[self._fingertip]
         out[:3] = task.target_position - origin
         out[3] = task.target_radius_m
+        if self._details and self._target_details is not None:
+            out[4:] = self._target_details()
         return out
 
     def close(self) -> None:

@@ -3,7 +3,12 @@
 import gymnasium
 
 #: Task name -> Gymnasium id; ``sim.tasks.TASKS`` holds the same names.
-ENV_IDS = {"pointing": "sim/Pointing-v0"}
+ENV_IDS = {
+    "pointing": "sim/Pointing-v0",
+    "tracking": "sim/Tracking-v0",
+    "remote_driving": "sim/RemoteDriving-v0",
+    "choice_reaction": "sim/ChoiceReaction-v0",
+}
 
 
 def register_envs() -> None:

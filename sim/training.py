@@ -228,7 +228,8 @@ class TrainingCallback(BaseCallback):
         assert self._hits is not None and self._targets is not None
         for index, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
             self._hits[index] += bool(info.get("hit"))
-            self._targets[index] += bool(info.get("hit") or info.get("timeout"))
+            # A trial ends with a hit, a timeout or (choice reaction) a press of the wrong button.
+            self._targets[index] += bool(info.get("hit") or info.get("timeout") or info.get("wrong_press"))
             if done:
                 if "episode" in info:
                     self._returns.append(float(info["episode"]["r"]))

@@ -21,6 +21,8 @@ class TaskStep:
     events: dict[str, bool | int | float] = field(default_factory=dict)
     """Task events for ``info`` (hits, target changes, ...)."""
     terminated: bool = False
+    truncated: bool = False
+    """The task's time limit ran out; unlike ``terminated`` the state itself is not final."""
 
 
 class Task(Protocol):

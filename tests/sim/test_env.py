@@ -141,7 +141,7 @@ def test_tactile_reports_a_non_negative_force():
 
 
 def test_unknown_task_lists_the_valid_ones():
-    with pytest.raises(ValueError, match="valid tasks: pointing"):
+    with pytest.raises(ValueError, match="valid tasks: choice_reaction, pointing, remote_driving, tracking"):
         SimUserEnv(task="typing")
 
 

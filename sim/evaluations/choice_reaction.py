@@ -1,0 +1,172 @@
+"""Evaluating a choice-reaction user (paper §4.3.2).
+
+Files, besides those every evaluation writes (:mod:`sim.evaluations.common`):
+
+- ``trials.csv``: one row per stimulus: ``episode, trial, stimulus`` (index of the button shown,
+  left to right), ``colour``, ``pressed`` (the button pressed; -1 for none), ``correct`` (0/1),
+  ``timed_out`` (0/1), ``reaction_time_s`` (stimulus onset to the press; empty without a press),
+  ``trial_time_s`` (onset to the end of the trial) and ``effort``;
+- ``trajectories.npz``: the shared keys (``target_m`` and ``target_radius_m`` are the face and radius
+  of the button to press) and per step ``stimulus``, ``pressed_button`` (-1 for none),
+  ``button_force_n`` and ``button_depth_m`` (one column per button);
+- ``summary.json``: accuracy (correct presses over stimuli, ``success_rate``), wrong presses,
+  timeouts, reaction times of the correct presses (mean and by button), and the episode time
+  (mean and standard deviation, the paper's 3.94 ± 0.91 s);
+- ``plots/reaction_times``: histogram of the correct presses' reaction times, one colour per button.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from sim.evaluations.common import (
+    Progress,
+    StepLog,
+    check_options,
+    episode_steps,
+    mean_or_none,
+    save_figure,
+    summary_footer,
+    summary_header,
+    user_env,
+    write_results,
+)
+from sim.tasks.choice_reaction import BUTTON_COLOURS, ChoiceReactionTask
+
+if TYPE_CHECKING:
+    from sim.evaluation import User
+
+TRIAL_COLUMNS = (
+    "episode", "trial", "stimulus", "colour", "pressed", "correct", "timed_out", "reaction_time_s", "trial_time_s",
+    "effort",
+)  # fmt: skip
+HISTOGRAM_BINS = 20
+
+
+def evaluate(
+    user: User,
+    out_dir: Path,
+    *,
+    episodes: int,
+    rate_hz: float,
+    seed: int,
+    variant: str | None = None,
+    task_params: dict[str, Any] | None = None,
+    device_preview: Path | None = None,
+    progress: Progress | None = None,
+) -> dict[str, Any]:
+    check_options(user, episodes, variant)
+    env = user_env(user, rate_hz, **(task_params or {}))
+    task = env.task
+    assert isinstance(task, ChoiceReactionTask)
+    colours = list(BUTTON_COLOURS)
+    log = StepLog(
+        env, extra_keys=("stimulus", "pressed_button", "button_force_n", "button_depth_m"),
+        integer_keys=("stimulus", "pressed_button"),
+    )  # fmt: skip
+    rows: list[dict[str, Any]] = []
+    episode_times: list[float] = []
+    for episode in range(episodes):
+        trial, onset, effort, time_s = 0, 0.0, 0.0, 0.0
+        for time_s, info in episode_steps(user, env, seed + episode):
+            # The step that ends a trial belongs to it, though the screen already shows the next stimulus.
+            stimulus = task.stimulus if info is None else int(info["stimulus"])
+            pressed = -1 if info is None else int(info["pressed_button"])
+            log.record(
+                episode, trial, time_s, task.button_faces[stimulus], task.target_radius_m, stimulus=stimulus,
+                pressed_button=pressed, button_force_n=task.button_forces_n.copy(),
+                button_depth_m=task.button_depths_m(env.physics.state),
+            )  # fmt: skip
+            if info is None:
+                continue
+            effort += info["effort"]
+            if info["hit"] or info["wrong_press"] or info["timeout"]:
+                rows.append({
+                    "episode": episode, "trial": trial, "stimulus": stimulus, "colour": colours[stimulus],
+                    "pressed": pressed, "correct": int(bool(info["hit"])), "timed_out": int(bool(info["timeout"])),
+                    "reaction_time_s": time_s - onset if pressed >= 0 else "", "trial_time_s": time_s - onset,
+                    "effort": effort,
+                })  # fmt: skip
+                trial, onset, effort = trial + 1, time_s, 0.0
+        episode_times.append(time_s)
+        if progress is not None:
+            progress(episode + 1, episodes)
+    env.close()
+
+    correct = [row for row in rows if row["correct"]]
+    accuracy = len(correct) / len(rows)
+    reaction_times = [row["reaction_time_s"] for row in correct]
+    mean_reaction = mean_or_none(reaction_times)
+    by_button = {}
+    for index, colour in enumerate(colours):
+        answered = [row for row in correct if row["stimulus"] == index]
+        by_button[colour] = {
+            "stimuli": sum(row["stimulus"] == index for row in rows),
+            "correct": len(answered),
+            "mean_reaction_time_s": mean_or_none([row["reaction_time_s"] for row in answered]),
+        }
+    total_steps = sum(1 for t in log.steps["time_s"] if t > 0)
+    plot_reaction_times(rows, out_dir / "plots")
+    summary: dict[str, Any] = {
+        **summary_header(user, episodes, rate_hz, seed),
+        "trials": len(rows),
+        "success_rate": accuracy,
+        "accuracy": accuracy,
+        "correct": len(correct),
+        "wrong_presses": sum(1 for row in rows if row["pressed"] >= 0 and not row["correct"]),
+        "timeouts": sum(row["timed_out"] for row in rows),
+        "mean_reaction_time_s": mean_reaction,
+        "sd_reaction_time_s": float(np.std(reaction_times)) if reaction_times else None,
+        "mean_episode_time_s": float(np.mean(episode_times)),
+        "sd_episode_time_s": float(np.std(episode_times)),
+        "by_button": by_button,
+        "effort": {
+            "mean_per_trial": float(np.mean([row["effort"] for row in rows])),
+            "mean_per_step": float(sum(row["effort"] for row in rows) / max(total_steps, 1)),
+        },
+        "figures": {
+            "Stimuli": str(len(rows)),
+            "Accuracy": f"{100 * accuracy:.1f} %",
+            "Wrong presses": str(sum(1 for row in rows if row["pressed"] >= 0 and not row["correct"])),
+            "Timeouts": str(sum(row["timed_out"] for row in rows)),
+            "Mean reaction time (correct)": "—" if mean_reaction is None else f"{mean_reaction:.3f} s",
+            "Episode time": f"{np.mean(episode_times):.2f} ± {np.std(episode_times):.2f} s",
+        },
+        "headline": (
+            f"{len(rows)} stimuli, accuracy {accuracy:.1%}, "
+            + ("no correct press" if mean_reaction is None else f"mean reaction time {mean_reaction:.3f} s")
+            + f", episode time {np.mean(episode_times):.2f} s"
+        ),
+        **summary_footer(user),
+    }
+    write_results(
+        out_dir, env=env, columns=TRIAL_COLUMNS, rows=rows, log=log, summary=summary, device_preview=device_preview
+    )
+    return summary
+
+
+def plot_reaction_times(rows: list[dict[str, Any]], out_dir: Path, name: str = "reaction_times") -> list[Path]:
+    """Histogram of the correct presses' reaction times, stacked by button."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    correct = [row for row in rows if row["correct"]]
+    if correct:
+        times = [
+            [row["reaction_time_s"] for row in correct if row["stimulus"] == i] for i in range(len(BUTTON_COLOURS))
+        ]
+        colours = [rgba[:3] for rgba in BUTTON_COLOURS.values()]
+        bins = min(HISTOGRAM_BINS, max(len(correct), 1))
+        ax.hist(times, bins=bins, stacked=True, color=colours, label=list(BUTTON_COLOURS))
+        ax.legend()
+    else:
+        ax.text(0.5, 0.5, "no correct presses", ha="center", va="center", transform=ax.transAxes)
+    ax.set_xlabel("Reaction time, stimulus to press [s]")
+    ax.set_ylabel("Correct presses")
+    ax.set_title(f"Choice reaction, {len(correct)} of {len(rows)} stimuli answered correctly")
+    return save_figure(fig, out_dir, name)

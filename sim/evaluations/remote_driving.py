@@ -1,0 +1,186 @@
+"""Evaluating a remote-driving user (paper §4.3.3, Fig. 8).
+
+Files, besides those every evaluation writes (:mod:`sim.evaluations.common`):
+
+- ``trials.csv``: one row per episode: ``episode, car_start_m, box_m`` (positions along the track,
+  the user's right positive), ``first_touch_s`` (the fingertip first touched the stick; empty if
+  never), ``time_to_park_s`` (the car first stood parked in the box; empty if never),
+  ``parked_at_end`` (0/1), ``parked_fraction`` (of the episode's steps), ``final_car_box_distance_m``
+  and ``effort``;
+- ``trajectories.npz``: the shared keys (``target_m`` and ``target_radius_m`` are the box's centre
+  and half length; ``trial`` is 0) and per step ``knob_m``, ``stick_tilt_rad``, ``car_position_m``,
+  ``car_velocity_m_per_s``, ``box_position_m``, ``fingertip_stick_distance_m``,
+  ``car_box_distance_m`` and ``parked`` (0/1);
+- ``summary.json``: the fraction of episodes that end parked (``success_rate``), time to first touch
+  and to park, the parked fraction of time;
+- ``plots/remote_driving_distances``: fingertip-to-knob and car-to-box distance against time, mean
+  and range over the episodes, the box's half length dashed (Fig. 8).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from sim.evaluations.common import (
+    Progress,
+    StepLog,
+    check_options,
+    episode_steps,
+    mean_or_none,
+    save_figure,
+    summary_footer,
+    summary_header,
+    user_env,
+    write_results,
+)
+from sim.tasks.remote_driving import RemoteDrivingTask
+
+if TYPE_CHECKING:
+    from sim.evaluation import User
+
+TRIAL_COLUMNS = (
+    "episode", "car_start_m", "box_m", "first_touch_s", "time_to_park_s", "parked_at_end", "parked_fraction",
+    "final_car_box_distance_m", "effort",
+)  # fmt: skip
+STEP_EXTRAS = (
+    "knob_m", "stick_tilt_rad", "car_position_m", "car_velocity_m_per_s", "box_position_m",
+    "fingertip_stick_distance_m", "car_box_distance_m", "parked",
+)  # fmt: skip
+
+
+def evaluate(
+    user: User,
+    out_dir: Path,
+    *,
+    episodes: int,
+    rate_hz: float,
+    seed: int,
+    variant: str | None = None,
+    task_params: dict[str, Any] | None = None,
+    device_preview: Path | None = None,
+    progress: Progress | None = None,
+) -> dict[str, Any]:
+    check_options(user, episodes, variant)
+    env = user_env(user, rate_hz, **(task_params or {}))
+    task = env.task
+    assert isinstance(task, RemoteDrivingTask)
+    half_box = task.config.target_length_m / 2
+    log = StepLog(env, extra_keys=STEP_EXTRAS, integer_keys=("parked",))
+    rows: list[dict[str, Any]] = []
+    for episode in range(episodes):
+        first_touch = first_parked = None
+        parked_steps, steps, effort = 0, 0, 0.0
+        car_start = box = 0.0
+        parked = False
+        for time_s, info in episode_steps(user, env, seed + episode):
+            fingertip = env.data.site_xpos[env._fingertip]
+            car_box = abs(task.car_position_m - task.box_position_m)
+            if info is None:
+                car_start, box = task.car_position_m, task.box_position_m
+            else:
+                steps += 1
+                effort += info["effort"]
+                parked = bool(info["parked"])
+                parked_steps += parked
+                if first_touch is None and info["touching_stick"]:
+                    first_touch = time_s
+                if first_parked is None and parked:
+                    first_parked = time_s
+            log.record(
+                episode,
+                0,
+                time_s,
+                task.track_point(task.box_position_m),
+                half_box,
+                knob_m=task.target_position.copy(),
+                stick_tilt_rad=task.stick_tilt_rad,
+                car_position_m=task.car_position_m,
+                car_velocity_m_per_s=task.car_velocity_m_per_s,
+                box_position_m=task.box_position_m,
+                fingertip_stick_distance_m=float(np.linalg.norm(fingertip - task.target_position)),
+                car_box_distance_m=car_box,
+                parked=int(parked and info is not None),
+            )
+        rows.append({
+            "episode": episode, "car_start_m": car_start, "box_m": box,
+            "first_touch_s": "" if first_touch is None else first_touch,
+            "time_to_park_s": "" if first_parked is None else first_parked,
+            "parked_at_end": int(parked), "parked_fraction": parked_steps / max(steps, 1),
+            "final_car_box_distance_m": abs(task.car_position_m - task.box_position_m), "effort": effort,
+        })  # fmt: skip
+        if progress is not None:
+            progress(episode + 1, episodes)
+    env.close()
+
+    parked_at_end = float(np.mean([row["parked_at_end"] for row in rows]))
+    park_times = [row["time_to_park_s"] for row in rows if row["time_to_park_s"] != ""]
+    touch_times = [row["first_touch_s"] for row in rows if row["first_touch_s"] != ""]
+    parked_fraction = float(np.mean([row["parked_fraction"] for row in rows]))
+    total_steps = sum(1 for t in log.steps["time_s"] if t > 0)
+    plot_distances(log, half_box, out_dir / "plots")
+    mean_park = mean_or_none(park_times)
+    summary: dict[str, Any] = {
+        **summary_header(user, episodes, rate_hz, seed),
+        "trials": episodes,
+        "success_rate": parked_at_end,
+        "parked_at_end_rate": parked_at_end,
+        "episodes_parked_at_some_point": len(park_times),
+        "mean_time_to_park_s": mean_park,
+        "episodes_touching_the_stick": len(touch_times),
+        "mean_time_to_touch_s": mean_or_none(touch_times),
+        "parked_fraction": parked_fraction,
+        "box_half_length_m": half_box,
+        "effort": {
+            "mean_per_episode": float(np.mean([row["effort"] for row in rows])),
+            "mean_per_step": float(sum(row["effort"] for row in rows) / max(total_steps, 1)),
+        },
+        "figures": {
+            "Episodes": str(episodes),
+            "Parked at the end": f"{100 * parked_at_end:.1f} %",
+            "Mean time to park": "—" if mean_park is None else f"{mean_park:.2f} s ({len(park_times)} episodes)",
+            "Time parked": f"{100 * parked_fraction:.1f} %",
+            "Episodes touching the stick": str(len(touch_times)),
+        },
+        "headline": (
+            f"{episodes} episodes, parked at the end in {parked_at_end:.0%}, "
+            + ("never parked" if mean_park is None else f"time to park {mean_park:.2f} s")
+        ),
+        **summary_footer(user),
+    }
+    write_results(
+        out_dir, env=env, columns=TRIAL_COLUMNS, rows=rows, log=log, summary=summary, device_preview=device_preview
+    )
+    return summary
+
+
+def plot_distances(
+    log: StepLog, box_half_length_m: float, out_dir: Path, name: str = "remote_driving_distances"
+) -> list[Path]:
+    """Fingertip-to-knob and car-to-box distance against time, mean and range (paper Fig. 8)."""
+    episode = np.asarray(log.steps["episode"])
+    time_all = np.asarray(log.steps["time_s"])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for key, label, colour in (
+        ("fingertip_stick_distance_m", "fingertip to stick", "teal"),
+        ("car_box_distance_m", "car to box", "tab:red"),
+    ):
+        values = np.asarray(log.steps[key])
+        curves = [values[episode == e] for e in np.unique(episode)]
+        length = min(len(c) for c in curves)
+        stacked = np.array([c[:length] for c in curves])
+        time_s = time_all[episode == episode[0]][:length]
+        ax.plot(time_s, stacked.mean(axis=0), color=colour, label=label)
+        ax.fill_between(time_s, stacked.min(axis=0), stacked.max(axis=0), color=colour, alpha=0.2)
+    ax.axhline(box_half_length_m, color="tab:red", linestyle="--", linewidth=1, label="box half length")
+    ax.set_xlabel("Time [s]")
+    ax.set_ylabel("Distance [m]")
+    ax.set_title(f"Remote driving, {len(np.unique(episode))} episodes")
+    ax.legend()
+    return save_figure(fig, out_dir, name)

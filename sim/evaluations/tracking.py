@@ -1,0 +1,174 @@
+"""Evaluating a tracking user (paper §4.3.1, Fig. 7).
+
+The user tracks targets whose highest frequency ``f_max`` is each of :data:`F_MAX_HZ` in turn
+(1 Hz lies beyond the training range); ``episodes`` are split evenly over them, so 40 gives the
+paper's 10 per frequency. Files, besides those every evaluation writes (:mod:`sim.evaluations.common`):
+
+- ``trials.csv``: one row per episode: ``episode, f_max_hz, mean_distance_m`` (fingertip to target
+  centre, over the episode), ``final_distance_m``, ``first_inside_s`` (when the fingertip first
+  entered the target; empty if never), ``inside_fraction`` (of the episode's steps),
+  ``inside_fraction_after_entry`` (of the steps from the first entry on) and ``effort``;
+- ``trajectories.npz``: the shared keys (``trial`` is the index of ``f_max`` in :data:`F_MAX_HZ`) and
+  ``f_max_hz`` and ``distance_to_centre_m`` per step;
+- ``summary.json``: per ``f_max`` and overall, mean distance and the fraction of time inside the target;
+  ``success_rate`` is that fraction over all episodes;
+- ``plots/tracking_distance``: distance to the target centre against time on a log axis, the mean of
+  each ``f_max`` as a line and its range as a band, the target radius dashed (Fig. 7).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from sim.evaluations.common import (
+    Progress,
+    StepLog,
+    check_options,
+    episode_steps,
+    mean_or_none,
+    save_figure,
+    summary_footer,
+    summary_header,
+    user_env,
+    write_results,
+)
+from sim.tasks.tracking import TrackingTask
+
+if TYPE_CHECKING:
+    from sim.evaluation import User
+
+F_MAX_HZ = (0.05, 0.25, 0.5, 1.0)
+"""Highest target frequencies evaluated (paper Fig. 7)."""
+
+TRIAL_COLUMNS = (
+    "episode", "f_max_hz", "mean_distance_m", "final_distance_m", "first_inside_s", "inside_fraction",
+    "inside_fraction_after_entry", "effort",
+)  # fmt: skip
+
+
+def evaluate(
+    user: User,
+    out_dir: Path,
+    *,
+    episodes: int,
+    rate_hz: float,
+    seed: int,
+    variant: str | None = None,
+    task_params: dict[str, Any] | None = None,
+    device_preview: Path | None = None,
+    progress: Progress | None = None,
+) -> dict[str, Any]:
+    check_options(user, episodes, variant)
+    per_frequency = math.ceil(episodes / len(F_MAX_HZ))
+    total = per_frequency * len(F_MAX_HZ)
+    env = user_env(user, rate_hz, **(task_params or {}))
+    task = env.task
+    assert isinstance(task, TrackingTask)
+    radius = task.target_radius_m
+    log = StepLog(env, extra_keys=("f_max_hz", "distance_to_centre_m"))
+    rows: list[dict[str, Any]] = []
+    episode = 0
+    for level, f_max in enumerate(F_MAX_HZ):
+        env.update_task_config(f_max_hz=f_max)
+        for _ in range(per_frequency):
+            distances, effort, first_inside = [], 0.0, None
+            for time_s, info in episode_steps(user, env, seed + episode):
+                distance = float(np.linalg.norm(env.data.site_xpos[env._fingertip] - task.target_position))
+                log.record(
+                    episode, level, time_s, task.target_position, radius, f_max_hz=f_max, distance_to_centre_m=distance
+                )
+                if info is None:
+                    continue
+                distances.append(distance)
+                effort += info["effort"]
+                if first_inside is None and info["inside_target"]:
+                    first_inside = time_s
+            inside = np.array(distances) <= radius
+            entry = len(inside) if first_inside is None else int(np.argmax(inside))
+            rows.append({
+                "episode": episode, "f_max_hz": f_max, "mean_distance_m": float(np.mean(distances)),
+                "final_distance_m": distances[-1], "first_inside_s": "" if first_inside is None else first_inside,
+                "inside_fraction": float(inside.mean()),
+                "inside_fraction_after_entry": float(inside[entry:].mean()) if entry < len(inside) else 0.0,
+                "effort": effort,
+            })  # fmt: skip
+            episode += 1
+            if progress is not None:
+                progress(episode, total)
+    env.close()
+
+    by_frequency = {}
+    for f_max in F_MAX_HZ:
+        chosen = [row for row in rows if row["f_max_hz"] == f_max]
+        by_frequency[str(f_max)] = {
+            "episodes": len(chosen),
+            "mean_distance_m": mean_or_none([row["mean_distance_m"] for row in chosen]),
+            "inside_fraction": mean_or_none([row["inside_fraction"] for row in chosen]),
+            "inside_fraction_after_entry": mean_or_none([row["inside_fraction_after_entry"] for row in chosen]),
+        }
+    inside_fraction = float(np.mean([row["inside_fraction"] for row in rows]))
+    mean_distance = float(np.mean([row["mean_distance_m"] for row in rows]))
+    steps = sum(1 for t in log.steps["time_s"] if t > 0)
+    plot_distance(log, radius, out_dir / "plots")
+    summary: dict[str, Any] = {
+        **summary_header(user, len(rows), rate_hz, seed),
+        "trials": len(rows),
+        "success_rate": inside_fraction,
+        "inside_fraction": inside_fraction,
+        "mean_distance_m": mean_distance,
+        "target_radius_m": radius,
+        "by_f_max_hz": by_frequency,
+        "effort": {
+            "mean_per_episode": float(np.mean([row["effort"] for row in rows])),
+            "mean_per_step": float(sum(row["effort"] for row in rows) / max(steps, 1)),
+        },
+        "figures": {
+            "Episodes": str(len(rows)),
+            "Time inside the target": f"{100 * inside_fraction:.1f} %",
+            "Mean distance to the target centre": f"{mean_distance:.3f} m",
+            **{
+                f"Inside at f_max = {f} Hz": f"{100 * (entry['inside_fraction'] or 0):.1f} %"
+                for f, entry in by_frequency.items()
+            },
+        },
+        "headline": (
+            f"{len(rows)} episodes, fingertip inside the target {inside_fraction:.1%} of the time, "
+            f"mean distance to its centre {mean_distance:.3f} m"
+        ),
+        **summary_footer(user),
+    }
+    write_results(
+        out_dir, env=env, columns=TRIAL_COLUMNS, rows=rows, log=log, summary=summary, device_preview=device_preview
+    )
+    return summary
+
+
+def plot_distance(log: StepLog, target_radius_m: float, out_dir: Path, name: str = "tracking_distance") -> list[Path]:
+    """Distance to the target centre against time: mean and range of each ``f_max`` (paper Fig. 7)."""
+    steps = {key: np.asarray(log.steps[key]) for key in ("episode", "time_s", "f_max_hz", "distance_to_centre_m")}
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for f_max in F_MAX_HZ:
+        episodes = np.unique(steps["episode"][steps["f_max_hz"] == f_max])
+        if not len(episodes):
+            continue
+        curves = [steps["distance_to_centre_m"][steps["episode"] == e] for e in episodes]
+        length = min(len(c) for c in curves)
+        stacked = np.array([c[:length] for c in curves])
+        time_s = steps["time_s"][steps["episode"] == episodes[0]][:length]
+        (line,) = ax.plot(time_s, stacked.mean(axis=0), label=f"f_max = {f_max} Hz (n = {len(episodes)})")
+        ax.fill_between(time_s, stacked.min(axis=0), stacked.max(axis=0), color=line.get_color(), alpha=0.2)
+    ax.axhline(target_radius_m, color="grey", linestyle="--", linewidth=1, label="target radius")
+    ax.set_yscale("log")
+    ax.set_xlabel("Time [s]")
+    ax.set_ylabel("Fingertip to target centre [m]")
+    ax.set_title("Tracking: distance to the target")
+    ax.legend()
+    return save_figure(fig, out_dir, name)

@@ -1,0 +1,234 @@
+"""Parking a remote-control car (paper §4.3.3): steer a toy car into a box with a gamepad's stick.
+
+A gamepad lies in front of the user; its left thumb stick is a spring-centred hinge that the
+fingertip tilts by pushing the knob (a real contact). A car runs along a straight track on a table
+beyond it, and a parking box lies on the same track. Car and box start at independent, uniformly
+drawn points of the track. The car obeys second-order dynamics,
+
+    ẍ = max_acceleration · θ / θ_max − drag · ẋ
+
+with θ the stick's tilt (forward positive) and x the car's position along the track (the user's
+right positive). MuJoCo integrates them: the task sets the car motor's command from the tilt at
+the end of each control step, so the command holds for the next step, as a radio link would.
+
+Reward, eq. (8), with D(d) = exp(-distance_scale · d) − 1::
+
+    r = D(|fingertip − knob|) + D(|car − box|) / 10
+        + stick_bonus   once, when the fingertip first touches the knob
+        + parked_bonus  while the car is inside the box and slower than parked_speed_m_per_s
+
+The environment subtracts the effort cost. Episodes last ``episode_s`` and end by truncation;
+the task has no stateful information.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from sim.assets import car_track, gamepad
+from sim.body import BodyLandmarks
+from sim.physics import SimState
+from sim.tasks.base import TaskStep
+
+
+@dataclass(frozen=True)
+class RemoteDrivingConfig:
+    """Remote-driving parameters; reward and episode defaults are the paper's (§4.3.3), the device's
+    dimensions and dynamics are this implementation's choice. Placement, dimensions and the
+    stick's and car's mechanics (stiffness, damping, mass, drag) are fixed when the scene is built;
+    the acceleration gain, parking speed, reward and episode length may change between episodes
+    (a curriculum)."""
+
+    stick_offset_forward_m: float = 0.40
+    """Position of the stick's pivot relative to the shoulder: forward..."""
+    stick_offset_right_m: float = 0.10
+    """...to the right..."""
+    stick_offset_up_m: float = -0.30
+    """...and up (negative: below the shoulder)."""
+    stick_max_tilt_rad: float = 0.35
+    """The stick tilts this far either way (20°)."""
+    stick_stiffness_nm_per_rad: float = 0.05
+    """Centring spring: full tilt takes about 0.6 N on the knob."""
+    stick_damping_nms_per_rad: float = 5e-4
+    stick_armature_kgm2: float = 2e-5
+    """Added rotor inertia; keeps the light stick's spring stable at the 2 ms physics step."""
+    track_offset_forward_m: float = 0.85
+    """Position of the track's centre relative to the shoulder: forward..."""
+    track_offset_right_m: float = 0.10
+    """...to the right..."""
+    track_offset_up_m: float = -0.35
+    """...and up."""
+    track_length_m: float = 1.0
+    target_length_m: float = 0.30
+    """Length of the parking box along the track; the car is inside while its centre is."""
+    car_mass_kg: float = 0.2
+    max_acceleration_m_per_s2: float = 1.0
+    """The car's acceleration at full tilt."""
+    drag_per_s: float = 1.0
+    """Speed-proportional deceleration; top speed is max_acceleration / drag."""
+    parked_speed_m_per_s: float = 0.1
+    """The car counts as parked inside the box below this speed."""
+    distance_scale: float = 3.0
+    """Steepness of D (the 3 in eq. 8)."""
+    car_distance_weight: float = 0.1
+    """Weight of the car-to-box term (the 1/10 in eq. 8)."""
+    stick_bonus: float = 0.8
+    parked_bonus: float = 8.0
+    episode_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        if self.target_length_m <= 0 or self.target_length_m >= self.track_length_m:
+            raise ValueError("need 0 < target_length_m < track_length_m")
+        if self.track_length_m <= 2 * car_track.CAR_SIZE_M[1]:
+            raise ValueError("the track must be longer than the car")
+        if not 0 < self.stick_max_tilt_rad < math.pi / 2:
+            raise ValueError("stick_max_tilt_rad must lie in (0, π/2)")
+        for name in ("car_mass_kg", "episode_s", "stick_stiffness_nm_per_rad"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be positive")
+        if self.drag_per_s < 0 or self.parked_speed_m_per_s < 0:
+            raise ValueError("drag_per_s and parked_speed_m_per_s must be >= 0")
+
+
+def distance_reward(distance_m: float, distance_scale: float) -> float:
+    """D of eq. (8): 0 at distance 0, approaching -1 far away."""
+    return math.exp(-distance_scale * distance_m) - 1.0
+
+
+def car_acceleration(tilt_rad: float, config: RemoteDrivingConfig) -> float:
+    """The acceleration the stick commands (m/s², the user's right positive)."""
+    tilt = min(max(tilt_rad / config.stick_max_tilt_rad, -1.0), 1.0)
+    return config.max_acceleration_m_per_s2 * tilt
+
+
+class RemoteDrivingTask:
+    prefix = "remote_driving/"
+    needs_contacts = True
+    #: The car's position relative to the box's centre and its velocity (m, m/s, along the track)
+    #: follow the knob in the target perception.
+    target_details_size = 2
+
+    def __init__(self, config: RemoteDrivingConfig, landmarks: BodyLandmarks):
+        self.config = config
+        c = config
+        # The body faces +x with +y to its left, so "right" is -y.
+        self._pivot = landmarks.shoulder + np.array(
+            [c.stick_offset_forward_m, -c.stick_offset_right_m, c.stick_offset_up_m]
+        )
+        self._track_centre = landmarks.shoulder + np.array(
+            [c.track_offset_forward_m, -c.track_offset_right_m, c.track_offset_up_m]
+        )
+        self.target_position = self._pivot + np.array([0.0, 0.0, gamepad.knob_height_m()])
+        self.target_radius_m = gamepad.KNOB_RADIUS_M
+        self.box_position_m = 0.0
+        """Centre of the parking box along the track (the user's right positive)."""
+        self.car_position_m = 0.0
+        self.car_velocity_m_per_s = 0.0
+        self.stick_tilt_rad = 0.0
+        self.touched_stick = False
+        self._time_s = 0.0
+        self._ids: dict[str, int] = {}
+
+    # -- scene --------------------------------------------------------------------------------
+    @property
+    def focus_point(self) -> np.ndarray:
+        """Where the eye looks: between the gamepad and the track."""
+        return (self._pivot + self._track_centre) / 2
+
+    def build(self) -> mujoco.MjSpec:
+        c = self.config
+        spec = mujoco.MjSpec()
+        pad = gamepad.get_spec(
+            c.stick_max_tilt_rad, c.stick_stiffness_nm_per_rad, c.stick_damping_nms_per_rad, c.stick_armature_kgm2
+        )
+        spec.attach(pad, prefix="gamepad/", frame=spec.worldbody.add_frame(pos=self._pivot))
+        track = car_track.get_spec(c.track_length_m, c.target_length_m, c.car_mass_kg, c.drag_per_s)
+        spec.attach(track, prefix="track/", frame=spec.worldbody.add_frame(pos=self._track_centre))
+        return spec
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        p = self.prefix
+        stick, car = model.joint(p + "gamepad/tilt"), model.joint(p + "track/drive")
+        self._ids = {
+            "stick_qpos": int(stick.qposadr[0]),
+            "stick_dof": int(stick.dofadr[0]),
+            "car_qpos": int(car.qposadr[0]),
+            "car_dof": int(car.dofadr[0]),
+            "car_motor": model.actuator(p + "track/drive").id,
+            "knob_touch": int(model.sensor(p + "gamepad/knob_touch").adr[0]),
+            "knob_site": model.site(p + "gamepad/knob_touch").id,
+            "box_mocap": int(model.body_mocapid[model.body(p + "track/target").id]),
+        }
+
+    def track_point(self, position_m: float) -> np.ndarray:
+        """The world point at ``position_m`` along the track (on the table's top)."""
+        return self._track_centre + np.array([0.0, -position_m, 0.0])
+
+    # -- episode ------------------------------------------------------------------------------
+    def reset(self, model: mujoco.MjModel, state: SimState, rng: np.random.Generator) -> None:
+        c, ids = self.config, self._ids
+        travel = car_track.car_travel_m(c.track_length_m)
+        self.car_position_m = float(rng.uniform(-travel, travel))
+        box_travel = (c.track_length_m - c.target_length_m) / 2
+        self.box_position_m = float(rng.uniform(-box_travel, box_travel))
+        state.qpos[ids["car_qpos"]] = self.car_position_m
+        state.qpos[ids["stick_qpos"]] = 0.0
+        state.ctrl[ids["car_motor"]] = 0.0
+        state.mocap_pos[ids["box_mocap"]] = self.track_point(self.box_position_m)
+        self.car_velocity_m_per_s = 0.0
+        self.stick_tilt_rad = 0.0
+        self.target_position = self._pivot + np.array([0.0, 0.0, gamepad.knob_height_m()])
+        self.touched_stick = False
+        self._time_s = 0.0
+
+    def step(
+        self, model: mujoco.MjModel, state: SimState, fingertip: np.ndarray, dt_s: float, rng: np.random.Generator
+    ) -> TaskStep:
+        c, ids = self.config, self._ids
+        self._time_s += dt_s
+        self.stick_tilt_rad = float(state.qpos[ids["stick_qpos"]])
+        self.car_position_m = float(state.qpos[ids["car_qpos"]])
+        self.car_velocity_m_per_s = float(state.qvel[ids["car_dof"]])
+        self.target_position = state.site_xpos[ids["knob_site"]].copy()
+        state.ctrl[ids["car_motor"]] = car_acceleration(self.stick_tilt_rad, c)
+
+        touching = bool(state.sensordata[ids["knob_touch"]] > 0.0)
+        first_touch = touching and not self.touched_stick
+        self.touched_stick = self.touched_stick or touching
+        offset = fingertip - self.target_position
+        finger_distance = math.sqrt(float(offset @ offset))
+        car_distance = abs(self.car_position_m - self.box_position_m)
+        parked = car_distance <= c.target_length_m / 2 and abs(self.car_velocity_m_per_s) < c.parked_speed_m_per_s
+        truncated = self._time_s >= c.episode_s - 1e-9
+        reward_terms = {
+            "fingertip_stick": distance_reward(finger_distance, c.distance_scale),
+            "car_target": c.car_distance_weight * distance_reward(car_distance, c.distance_scale),
+            "stick_bonus": c.stick_bonus if first_touch else 0.0,
+            "parked_bonus": c.parked_bonus if parked else 0.0,
+        }
+        events: dict[str, bool | int | float] = {
+            "fingertip_stick_distance_m": finger_distance,
+            "car_target_distance_m": car_distance,
+            "touching_stick": touching,
+            "first_touch": first_touch,
+            "parked": parked,
+            # One trial per episode for the training log: parked when time runs out, or not.
+            "hit": truncated and parked,
+            "timeout": truncated and not parked,
+        }
+        return TaskStep(reward_terms=reward_terms, events=events, truncated=truncated)
+
+    # -- observation --------------------------------------------------------------------------
+    def target_details(self) -> np.ndarray:
+        return np.array([self.car_position_m - self.box_position_m, self.car_velocity_m_per_s])
+
+    def stateful_space(self) -> spaces.Box:
+        return spaces.Box(-1.0, 1.0, shape=(0,), dtype=np.float32)
+
+    def stateful_observation(self) -> np.ndarray:
+        return np.zeros(0, dtype=np.float32)

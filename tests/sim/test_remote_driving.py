@@ -1,0 +1,225 @@
+import csv
+import json
+import math
+from pathlib import Path
+
+import gymnasium
+import mujoco
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import sim  # noqa: F401  (registers the environments)
+from sim.assets import gamepad
+from sim.body import landmarks
+from sim.config import PerceptionSettings, PPOSettings, RunConfig, TrainingSettings, load_config
+from sim.env import SimUserEnv
+from sim.evaluation import evaluate
+from sim.evaluations.remote_driving import STEP_EXTRAS, TRIAL_COLUMNS
+from sim.tasks.remote_driving import RemoteDrivingConfig, car_acceleration, distance_reward
+from sim.training import make_env, train
+
+DT = 0.05
+
+
+def resting_fingertip():
+    env = SimUserEnv(task="remote_driving", vision=False, initial_qpos_noise_rad=0, initial_activation_max=0)
+    env.reset(seed=0)
+    return env.data.site_xpos[env._fingertip] - landmarks().shoulder
+
+
+def stick_in_front_of_the_resting_finger(overlap_m=0.004):
+    """A config whose knob overlaps the resting fingertip from the front by ``overlap_m``."""
+    forward = gamepad.KNOB_RADIUS_M + 0.008 - overlap_m
+    tip = resting_fingertip()
+    return RemoteDrivingConfig(stick_offset_forward_m=tip[0] + forward, stick_offset_right_m=-tip[1],
+                               stick_offset_up_m=tip[2] - gamepad.knob_height_m())  # fmt: skip
+
+
+def still_env(config=None):
+    env = SimUserEnv(task="remote_driving", task_config=config, vision=False, target=True,
+                     initial_qpos_noise_rad=0, initial_activation_max=0)  # fmt: skip
+    env.reset(seed=0)
+    return env
+
+
+def test_make_gives_the_red_channel_with_history_and_touch():
+    env = gymnasium.make("sim/RemoteDriving-v0")
+    assert set(env.observation_space.spaces) == {"proprioception", "vision", "tactile"}
+    assert env.observation_space["vision"].shape == (2, 80, 120)
+    assert env.unwrapped.task.needs_contacts
+    assert not env.unwrapped.model.opt.disableflags & 1  # contacts stay on
+    env.close()
+    # Knob position and radius, then the car's offset from the box and its velocity.
+    assert gymnasium.make("sim/RemoteDriving-v0", vision=False, target=True).observation_space["target"].shape == (6,)
+
+
+@pytest.mark.parametrize("vision", [True, False])
+def test_passes_the_gymnasium_env_checker(vision):
+    check_env(SimUserEnv(task="remote_driving", vision=vision, target=not vision), skip_render_check=True)
+
+
+def test_same_seed_same_episode():
+    def rollout(seed):
+        env = SimUserEnv(task="remote_driving", vision=False, target=True)
+        obs, _ = env.reset(seed=seed)
+        rng = np.random.default_rng(0)
+        out = [obs["target"]]
+        for _ in range(15):
+            obs, *_ = env.step(rng.uniform(-1, 1, 26).astype(np.float32))
+            out.append(np.r_[obs["target"], obs["proprioception"]])
+        return out
+
+    first, second = rollout(4), rollout(4)
+    for a, b in zip(first, second, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(first[0], rollout(5)[0])
+
+
+def test_car_and_box_start_on_the_track():
+    env = still_env()
+    task = env.task
+    for seed in range(20):
+        env.reset(seed=seed)
+        assert abs(task.car_position_m) <= 0.5 - 0.035
+        assert abs(task.box_position_m) <= 0.5 - 0.15
+        np.testing.assert_allclose(env.data.qpos[task._ids["car_qpos"]], task.car_position_m)
+        env.physics.forward()
+        box = env.data.mocap_pos[task._ids["box_mocap"]]
+        np.testing.assert_allclose(box, task.track_point(task.box_position_m))
+
+
+def test_car_follows_the_stick_by_second_order_dynamics():
+    config = RemoteDrivingConfig()
+    env = still_env(config)
+    task, state = env.task, env.physics.state
+    state.qpos[task._ids["car_qpos"]] = x0 = -0.3
+    tilt = 0.7 * config.stick_max_tilt_rad
+    a = car_acceleration(tilt, config)
+    assert a == pytest.approx(0.7 * config.max_acceleration_m_per_s2)
+    c = config.drag_per_s
+    for n in range(1, 13):
+        # Hold the stick at a fixed tilt; the task reads it and commands the car for the next step.
+        state.qpos[task._ids["stick_qpos"]] = tilt
+        state.qvel[task._ids["stick_dof"]] = 0.0
+        task.step(env.model, state, np.zeros(3), DT, env.np_random)
+        assert state.ctrl[task._ids["car_motor"]] == pytest.approx(a)
+        env.physics.step(env.substeps)
+        t = n * DT
+        velocity = a / c * (1 - math.exp(-c * t))
+        position = x0 + a / c * t - a / c**2 * (1 - math.exp(-c * t))
+        assert state.qvel[task._ids["car_dof"]] == pytest.approx(velocity, rel=2e-3)
+        # Semi-implicit Euler at 2 ms runs ahead of the exact solution by about h·v/2.
+        assert state.qpos[task._ids["car_qpos"]] == pytest.approx(position, abs=1e-3)
+    # Positive (forward) tilt drives the car to the user's right.
+    assert env.data.body("remote_driving/track/car").xpos[1] < task.track_point(x0)[1]
+    assert car_acceleration(-1.0, config) == -config.max_acceleration_m_per_s2  # clipped at full tilt
+
+
+def test_pushing_the_knob_tilts_the_stick_and_pays_the_touch_bonus_once():
+    env = still_env(stick_in_front_of_the_resting_finger())
+    obs, _, _, _, info = env.step(np.zeros(26, dtype=np.float32))
+    assert info["touching_stick"] and info["first_touch"] and info["reward_stick_bonus"] == 0.8
+    assert obs["tactile"][0] > 0
+    assert env.task.stick_tilt_rad > 0.02  # pushed forward
+    bonuses = [env.step(np.zeros(26, dtype=np.float32))[4]["reward_stick_bonus"] for _ in range(10)]
+    assert bonuses == [0.0] * 10
+    env.reset(seed=1)
+    assert not env.task.touched_stick
+
+
+def test_reward_terms_at_hand_computed_states():
+    assert distance_reward(0.0, 3) == 0.0
+    assert distance_reward(0.5, 3) == pytest.approx(math.exp(-1.5) - 1)
+    env = still_env()
+    task, state = env.task, env.physics.state
+    knob = task.target_position.copy()
+    # Car 0.1 m from the box centre at rest: inside and parked.
+    task.box_position_m = 0.2
+    state.qpos[task._ids["car_qpos"]] = 0.3
+    env.physics.forward()
+    outcome = task.step(env.model, state, knob + np.array([0.0, 0.0, 0.2]), DT, env.np_random)
+    terms = outcome.reward_terms
+    assert terms["fingertip_stick"] == pytest.approx(math.exp(-0.6) - 1)
+    assert terms["car_target"] == pytest.approx((math.exp(-0.3) - 1) / 10)
+    assert terms["stick_bonus"] == 0.0 and terms["parked_bonus"] == 8.0 and outcome.events["parked"]
+    # Inside the box but too fast: no parking bonus.
+    state.qvel[task._ids["car_dof"]] = 0.2
+    outcome = task.step(env.model, state, knob, DT, env.np_random)
+    assert outcome.reward_terms["parked_bonus"] == 0.0
+    # At rest but outside the box.
+    state.qvel[task._ids["car_dof"]] = 0.0
+    state.qpos[task._ids["car_qpos"]] = 0.4
+    outcome = task.step(env.model, state, knob, DT, env.np_random)
+    assert outcome.reward_terms["parked_bonus"] == 0.0 and not outcome.events["parked"]
+    np.testing.assert_allclose(task.target_details(), [0.2, 0.0])
+
+
+def test_episodes_last_10_s_and_report_parking_at_the_end():
+    env = still_env()
+    for n in range(200):
+        _, _, terminated, truncated, info = env.step(np.zeros(26, dtype=np.float32))
+        assert not terminated and truncated == (n == 199)
+    assert info["hit"] == info["parked"] and info["timeout"] == (not info["parked"])
+
+
+def test_config_rejects_nonsense():
+    with pytest.raises(ValueError, match="target_length_m"):
+        RemoteDrivingConfig(target_length_m=2.0)
+    with pytest.raises(ValueError, match="tilt"):
+        RemoteDrivingConfig(stick_max_tilt_rad=2.0)
+
+
+@pytest.fixture(scope="module")
+def briefly_trained(tmp_path_factory):
+    run = tmp_path_factory.mktemp("remote_driving_run")
+    config = RunConfig(
+        task="remote_driving",
+        task_params={"episode_s": 1.0},
+        perception=PerceptionSettings(target=True, target_relative_to="fingertip", tactile=True),
+        ppo=PPOSettings(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(32, 32), vector_features=32),
+        training=TrainingSettings(total_steps=128, seed=0, checkpoint_every_steps=128),
+    )
+    train(config, run)
+    return run
+
+
+@pytest.mark.slow
+def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
+    summary = evaluate(briefly_trained, tmp_path, episodes=2, rate_hz=20, seed=5)
+    for name in ("trials.csv", "trajectories.npz", "model.mjb", "summary.json", "report.html", "report.pdf",
+                 "plots/remote_driving_distances.svg", "plots/remote_driving_distances.png"):  # fmt: skip
+        assert (tmp_path / name).is_file(), name
+    with open(tmp_path / "trials.csv") as file:
+        rows = list(csv.DictReader(file))
+    assert tuple(rows[0]) == TRIAL_COLUMNS and [row["episode"] for row in rows] == ["0", "1"]
+    for row in rows:
+        assert row["parked_at_end"] in ("0", "1") and 0 <= float(row["parked_fraction"]) <= 1
+    trajectories = np.load(tmp_path / "trajectories.npz")
+    steps = len(trajectories["time_s"])
+    assert steps == 2 * 21
+    for key, width in [("qpos", 18), ("fingertip_m", 3), ("activation", 26), ("target_m", 3), ("knob_m", 3)]:
+        assert trajectories[key].shape == (steps, width), key
+    for key in {*STEP_EXTRAS} - {"knob_m"}:
+        assert trajectories[key].shape == (steps,), key
+    # The car's joint is part of qpos, so a replay from qpos alone shows it moving.
+    model = mujoco.MjModel.from_binary_path(str(tmp_path / "model.mjb"))
+    car = model.joint("remote_driving/track/drive").qposadr[0]
+    np.testing.assert_allclose(trajectories["qpos"][:, car], trajectories["car_position_m"], atol=1e-6)
+    offset = trajectories["car_position_m"] - trajectories["box_position_m"]
+    np.testing.assert_allclose(trajectories["car_box_distance_m"], np.abs(offset), atol=1e-6)
+    saved = json.loads((tmp_path / "summary.json").read_text())
+    assert saved["task"] == "remote_driving" and saved["trials"] == 2
+    assert saved["success_rate"] == np.mean([int(row["parked_at_end"]) for row in rows])
+    assert summary["headline"] == saved["headline"]
+
+
+@pytest.mark.parametrize(("name", "entries"), [
+    ("remote_driving", {"proprioception", "vision", "tactile"}),
+    ("remote_driving_target", {"proprioception", "target", "tactile"}),
+])  # fmt: skip
+def test_shipped_configs_give_the_documented_observations(name, entries):
+    config = load_config(Path(__file__).parents[2] / "configs" / f"{name}.toml")
+    env = make_env(config)
+    assert config.task == "remote_driving" and set(env.observation_space.spaces) == entries
+    env.close()
