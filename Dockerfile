@@ -13,6 +13,7 @@ COPY sim ./sim
 COPY backend ./backend
 COPY worker ./worker
 COPY simuser ./simuser
+COPY frontend ./frontend
 RUN pip install --no-cache-dir .
 
 ENV SIMUSER_DATA_DIR=/data MUJOCO_GL=egl PORT=8000

@@ -6,14 +6,14 @@ STAMP := $(VENV)/.simuser-setup
 
 setup: $(STAMP)
 
-$(STAMP): pyproject.toml scripts/setup.sh
+$(STAMP): pyproject.toml scripts/setup.sh tests/frontend/browser/package-lock.json
 	VENV=$(VENV) bash scripts/setup.sh
 	touch $@
 
 lint: setup
 	$(PYTHON) -m ruff check .
 	$(PYTHON) -m ruff format --check .
-	$(PYTHON) -m mypy sim backend worker simuser
+	$(PYTHON) -m mypy sim backend worker simuser frontend
 
 test: lint
 	$(PYTHON) -m pytest

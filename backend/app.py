@@ -10,11 +10,13 @@ from fastapi import FastAPI
 from backend.api.deps import AppContext
 from backend.api.limits import MULTIPART_OVERHEAD_BYTES, BodySizeLimit
 from backend.api.router import api_router
-from backend.api.routes import health
+from backend.api.routes import health, replay
 from backend.db import create_db_engine, create_session_factory
 from backend.services.devices import upload_limit_message
+from backend.services.replay import ReplayManager
 from backend.settings import Settings
 from backend.storage import ArtifactStore
+from backend.web import WEB_DIR, WebFiles
 from worker.app import create_celery
 
 
@@ -29,10 +31,12 @@ def create_app(settings: Settings) -> FastAPI:
         session_factory=create_session_factory(engine),
         store=ArtifactStore(settings.artifacts_dir),
     )
+    replays = ReplayManager.from_settings(settings)
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
         yield
+        await replays.close_all()
         queue.close()
         engine.dispose()
 
@@ -44,6 +48,7 @@ def create_app(settings: Settings) -> FastAPI:
     )
     app.state.context = context
     app.state.queue = queue
+    app.state.replays = replays
     app.add_middleware(
         BodySizeLimit,
         max_body_bytes=settings.max_upload_bytes + MULTIPART_OVERHEAD_BYTES,
@@ -51,4 +56,8 @@ def create_app(settings: Settings) -> FastAPI:
     )
     app.include_router(health.router)
     app.include_router(api_router)
+    app.include_router(replay.proxy_router)
+    # Keep it last: a mount at / answers every path, so routes and mounts added after it would never be reached.
+    if WEB_DIR.is_dir():
+        app.mount("/", WebFiles(directory=WEB_DIR, html=True), name="web")
     return app

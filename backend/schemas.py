@@ -75,8 +75,8 @@ class TrainJobIn(BaseModel):
 
 #: How far from the shoulder a device may sit, per axis, in metres.
 _DEVICE_REACH_M = 2.0
-#: MJCF names the API accepts as target sites.
-_SITE_NAME = re.compile(r"[^\x00-\x1f]{1,200}")
+#: MJCF names the API accepts as target sites (anchored: pydantic searches a pattern rather than matching it whole).
+_SITE_NAME = re.compile(r"^[^\x00-\x1f]{1,200}$")
 
 Metres = Annotated[float, Field(ge=-_DEVICE_REACH_M, le=_DEVICE_REACH_M)]
 Degrees = Annotated[float, Field(ge=-360, le=360)]
@@ -248,3 +248,23 @@ class JobPage(BaseModel):
     total: int
     limit: int
     offset: int
+
+
+class MeOut(BaseModel):
+    """The user whose token came with the request."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    name: str
+
+
+class TrainedUserOut(BaseModel):
+    """A trained user that an evaluation can use."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    id: str = Field(description="What an evaluation's task.user takes: 'shipped:<name>' or a training job's id.")
+    name: str = Field(description="For display: the shipped user's name, or 'training' and the job id's start.")
+    source: Literal["shipped", "training"]
+    config: dict[str, Any] = Field(description="The run config the user was trained with.")
+    created_at: datetime | None = Field(description="When the training job was submitted; null for a shipped user.")

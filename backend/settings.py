@@ -68,6 +68,15 @@ class Settings(BaseSettings):
     worker_queues: str = Field(
         default="cpu", description="Comma-separated queues `python -m worker` consumes: cpu, gpu or both."
     )
+    replay_idle_s: float = Field(
+        default=300.0, gt=0, le=86400, description="A replay viewer no browser has shown for this long stops."
+    )
+    replay_start_timeout_s: float = Field(
+        default=120.0, gt=0, le=600, description="Wall-clock limit for a replay viewer to load its evaluation."
+    )
+    replay_max_viewers: int = Field(
+        default=4, ge=1, le=64, description="Replay viewers running at once (each holds its scene, ~400 MB)."
+    )
 
     @field_validator("simuser_data_dir", mode="before")
     @classmethod

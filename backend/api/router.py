@@ -2,8 +2,10 @@
 
 from fastapi import APIRouter
 
-from backend.api.routes import devices, jobs
+from backend.api.routes import devices, jobs, replay, users
 
 api_router = APIRouter(prefix="/api/v1")
 api_router.include_router(devices.router)
 api_router.include_router(jobs.router)
+api_router.include_router(users.router)
+api_router.include_router(replay.router)

@@ -1,0 +1,218 @@
+"""Replays: which jobs can be replayed, and the viewer processes that show them.
+
+A viewer is ``python -m frontend.viewer`` (MuJoCo and Viser live there, never in the server) on a port of
+127.0.0.1 that it picks itself and announces on stdout. The `ReplayManager` starts one per job on demand,
+reuses it while it runs, and knows it by an unguessable token, which is the only way into it through the
+proxy. A viewer stops itself when no browser has shown it for ``idle_s`` and when the server's pipe to its
+stdin closes (the server exited, however it did); `ReplayManager.close_all` stops the rest at shutdown.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import os
+import secrets
+import signal
+import sys
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+
+from sqlalchemy.orm import Session
+
+from backend.models import JobKind, JobStatus
+from backend.services.jobs import get_job
+from backend.settings import Settings
+from frontend.viewer import READY_PREFIX, VIEWER_MODULE
+from worker.files import TRAJECTORIES, JobFiles
+
+logger = logging.getLogger(__name__)
+
+#: What the viewer reads besides the trajectories: the compiled scene (`sim.evaluation` writes it).
+MODEL = "model.mjb"
+#: Lines of a viewer's output kept to explain a failed start.
+_OUTPUT_TAIL_LINES = 20
+_STOP_TIMEOUT_S = 5.0
+#: Bytes of one line of viewer output; longer ones are cut rather than fatal.
+_LINE_LIMIT_BYTES = 1024 * 1024
+
+
+class ReplayNotAvailable(ValueError):
+    """The job is not a succeeded evaluation with stored trajectories; the message says why."""
+
+
+class ReplayUnavailable(RuntimeError):
+    """No viewer could be started (too many run, or it failed); the message says why in one line."""
+
+
+def replay_results(session: Session, artifacts_dir: Path, owner_id: int, job_id: str) -> Path:
+    """The results folder of the owner's succeeded evaluation ``job_id``, holding what a replay needs.
+
+    Raises `backend.services.jobs.JobNotFound` for another user's or an unknown job, `ReplayNotAvailable`
+    for one that cannot be replayed.
+    """
+    job = get_job(session, owner_id, job_id)
+    if job.kind != JobKind.EVALUATE:
+        raise ReplayNotAvailable(f"job {job_id} is a training job; replays show evaluations, so evaluate it first")
+    if job.status != JobStatus.SUCCEEDED:
+        raise ReplayNotAvailable(f"job {job_id} is {job.status}; its replay exists once the evaluation has succeeded")
+    files = JobFiles.of(artifacts_dir, job.id)
+    missing = [name for name in (TRAJECTORIES, MODEL) if not files.result(name).is_file()]
+    if missing:
+        raise ReplayNotAvailable(f"job {job_id} stored no {' or '.join(missing)}, so it cannot be replayed")
+    return files.results_dir
+
+
+@dataclass
+class Viewer:
+    """One running viewer process."""
+
+    job_id: str
+    token: str
+    port: int
+    process: asyncio.subprocess.Process
+
+    @property
+    def running(self) -> bool:
+        return self.process.returncode is None
+
+
+class ReplayManager:
+    """The viewers of one server process, by job and by token; use it from the server's event loop only."""
+
+    def __init__(self, *, idle_s: float, start_timeout_s: float, max_viewers: int):
+        self.idle_s = idle_s
+        self.start_timeout_s = start_timeout_s
+        self.max_viewers = max_viewers
+        self._by_job: dict[str, Viewer] = {}
+        self._by_token: dict[str, Viewer] = {}
+        self._starting: dict[str, asyncio.Task[Viewer]] = {}
+        self._watchers: set[asyncio.Task[None]] = set()
+
+    @classmethod
+    def from_settings(cls, settings: Settings) -> ReplayManager:
+        return cls(
+            idle_s=settings.replay_idle_s,
+            start_timeout_s=settings.replay_start_timeout_s,
+            max_viewers=settings.replay_max_viewers,
+        )
+
+    def find(self, token: str) -> Viewer | None:
+        """The running viewer that ``token`` opens, or None (unknown, or its viewer has stopped)."""
+        viewer = self._by_token.get(token)
+        return viewer if viewer is not None and viewer.running else None
+
+    async def open(self, job_id: str, results_dir: Path) -> Viewer:
+        """The viewer of ``job_id``: the running one, or a new one once it is ready.
+
+        Raises `ReplayUnavailable` when ``max_viewers`` run already or the viewer fails to start.
+        """
+        viewer = self._by_job.get(job_id)
+        if viewer is not None and viewer.running:
+            return viewer
+        starting = self._starting.get(job_id)
+        if starting is None:
+            running = sum(viewer.running for viewer in self._by_job.values()) + len(self._starting)
+            if running >= self.max_viewers:
+                raise ReplayUnavailable(
+                    f"{running} replays are open, the most this server runs at once; close one or try again later"
+                )
+            starting = asyncio.ensure_future(self._start(job_id, results_dir))
+            self._starting[job_id] = starting
+            starting.add_done_callback(lambda _task: self._starting.pop(job_id, None))
+        # Shielded: a client that gives up waiting does not kill a start that others may wait for.
+        return await asyncio.shield(starting)
+
+    async def _start(self, job_id: str, results_dir: Path) -> Viewer:
+        command = [sys.executable, "-m", VIEWER_MODULE, "--results", str(results_dir), "--port", "0"]
+        command += ["--idle-s", f"{self.idle_s:g}", "--exit-with-stdin"]
+        # Its own session, so that a stop reaches the whole process group; stdin stays open for as long as we live.
+        process = await asyncio.create_subprocess_exec(
+            *command,
+            stdin=asyncio.subprocess.PIPE,
+            stdout=asyncio.subprocess.PIPE,
+            stderr=asyncio.subprocess.STDOUT,
+            start_new_session=True,
+            limit=_LINE_LIMIT_BYTES,
+        )
+        output: deque[str] = deque(maxlen=_OUTPUT_TAIL_LINES)
+        try:
+            port = await asyncio.wait_for(self._ready_port(process, output), self.start_timeout_s)
+        except TimeoutError:
+            await _stop(process)
+            raise ReplayUnavailable(f"the replay viewer did not start within {self.start_timeout_s:g} s") from None
+        except BaseException:
+            await _stop(process)
+            raise
+        if port is None:
+            code = await process.wait()
+            logger.error("replay viewer for job %s exited with %s:\n%s", job_id, code, "\n".join(output))
+            reason = next((line for line in reversed(output) if line.startswith("replay: error: ")), "")
+            raise ReplayUnavailable(
+                f"the replay viewer stopped while starting (exit status {code})"
+                + (f": {reason.removeprefix('replay: error: ')}" if reason else "")
+            )
+        viewer = Viewer(job_id=job_id, token=secrets.token_urlsafe(32), port=port, process=process)
+        self._by_job[job_id] = viewer
+        self._by_token[viewer.token] = viewer
+        watcher = asyncio.ensure_future(self._watch(viewer))
+        self._watchers.add(watcher)
+        watcher.add_done_callback(self._watchers.discard)
+        logger.info("replay viewer for job %s runs on port %s (pid %s)", job_id, port, process.pid)
+        return viewer
+
+    @staticmethod
+    async def _ready_port(process: asyncio.subprocess.Process, output: deque[str]) -> int | None:
+        """The port the viewer announces, or None when its output ends first."""
+        assert process.stdout is not None
+        while (line := await _read_line(process.stdout)) is not None:
+            output.append(line)
+            if line.startswith(READY_PREFIX):
+                return int(line.removeprefix(READY_PREFIX))
+        return None
+
+    async def _watch(self, viewer: Viewer) -> None:
+        """Log the viewer's output until it exits, then forget it."""
+        assert viewer.process.stdout is not None
+        while (line := await _read_line(viewer.process.stdout)) is not None:
+            logger.debug("replay viewer %s: %s", viewer.job_id, line)
+        code = await viewer.process.wait()
+        logger.info("replay viewer for job %s stopped (exit status %s)", viewer.job_id, code)
+        if self._by_job.get(viewer.job_id) is viewer:
+            del self._by_job[viewer.job_id]
+        self._by_token.pop(viewer.token, None)
+
+    async def close_all(self) -> None:
+        """Stop every viewer, starting ones included."""
+        for starting in list(self._starting.values()):
+            starting.cancel()
+        await asyncio.gather(*self._starting.values(), return_exceptions=True)
+        await asyncio.gather(*(_stop(viewer.process) for viewer in self._by_job.values()))
+        await asyncio.gather(*self._watchers, return_exceptions=True)
+        self._by_job.clear()
+        self._by_token.clear()
+
+
+async def _read_line(stream: asyncio.StreamReader) -> str | None:
+    """The next line of ``stream`` without its newline; None at the end."""
+    try:
+        raw = await stream.readline()
+    except ValueError:  # a line over the limit: take what is buffered instead
+        raw = await stream.read(_LINE_LIMIT_BYTES)
+    return raw.decode(errors="replace").rstrip("\n") if raw else None
+
+
+async def _stop(process: asyncio.subprocess.Process) -> None:
+    """SIGTERM to the viewer's process group, SIGKILL if it is still there after a few seconds."""
+    if process.returncode is not None:
+        return
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(process.pid, signal.SIGTERM)
+    try:
+        await asyncio.wait_for(process.wait(), _STOP_TIMEOUT_S)
+    except TimeoutError:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)
+        await process.wait()

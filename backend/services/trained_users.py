@@ -1,0 +1,67 @@
+"""Trained users an evaluation can use: those shipped with simuser and the owner's succeeded training jobs.
+
+Shipped users are found as folders of ``sim/users`` holding a ``config.toml``, located without importing
+``sim`` (its evaluation module loads torch).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import tomllib
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+from typing import Any, Literal
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from backend.models import Job, JobKind, JobStatus
+
+#: How an evaluation task names a shipped user: ``shipped:<folder name>``.
+SHIPPED_PREFIX = "shipped:"
+#: The file that makes a folder of ``sim/users`` a shipped user.
+SHIPPED_CONFIG = "config.toml"
+
+
+@dataclass(frozen=True)
+class TrainedUser:
+    """A user to evaluate; ``id`` is what an evaluation's ``task.user`` takes."""
+
+    id: str
+    name: str
+    source: Literal["shipped", "training"]
+    config: dict[str, Any]
+    created_at: datetime | None
+
+
+def shipped_users_dir() -> Path:
+    """``sim/users`` of the installed ``sim`` package (found by its import spec, so ``sim`` is not imported)."""
+    spec = importlib.util.find_spec("sim")
+    if spec is None or not spec.submodule_search_locations:
+        raise RuntimeError("the sim package is not installed")
+    return Path(next(iter(spec.submodule_search_locations))) / "users"
+
+
+def shipped_users(folder: Path) -> list[TrainedUser]:
+    """The shipped users in ``folder``, by name, each with the run config it was trained with."""
+    if not folder.is_dir():
+        return []
+    users = []
+    for user_dir in sorted(path for path in folder.iterdir() if (path / SHIPPED_CONFIG).is_file()):
+        with (user_dir / SHIPPED_CONFIG).open("rb") as file:
+            config = tomllib.load(file)
+        users.append(TrainedUser(f"{SHIPPED_PREFIX}{user_dir.name}", user_dir.name, "shipped", config, None))
+    return users
+
+
+def trained_users(session: Session, owner_id: int, shipped_dir: Path) -> list[TrainedUser]:
+    """The shipped users, then the owner's succeeded training jobs, newest first."""
+    succeeded = select(Job).where(
+        (Job.owner_id == owner_id) & (Job.kind == JobKind.TRAIN.value) & (Job.status == JobStatus.SUCCEEDED.value)
+    )
+    jobs = session.scalars(succeeded.order_by(Job.created_at.desc(), Job.id.desc())).all()
+    trained = [
+        TrainedUser(job.id, f"training {job.id[:8]}", "training", dict(job.config), job.created_at) for job in jobs
+    ]
+    return [*shipped_users(shipped_dir), *trained]

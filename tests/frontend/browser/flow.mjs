@@ -1,0 +1,484 @@
+// The whole web UI flow in Debian's Chromium, against a running platform (API server and worker):
+// sign in, upload a device (and see a bad one refused), evaluate the shipped user on it, watch the
+// progress, read the results against the API's summary, sort the trials, download the report, open
+// the replay and wait for its scene, compare two evaluations, delete the device, sign out.
+//
+// Usage: node flow.mjs  with SIMUSER_URL, SIMUSER_TOKEN and SCREENSHOT_DIR set. Prints one line
+// "step: ..." per step, "replay_first_frame_ms: N" and finally "flow: passed"; exits 1 on the first
+// failed step.
+
+import { mkdir } from 'node:fs/promises';
+import path from 'node:path';
+import { decode } from '@msgpack/msgpack';
+import { decompress } from 'fzstd';
+import { chromium } from 'playwright-core';
+
+const BASE_URL = required('SIMUSER_URL');
+const TOKEN = required('SIMUSER_TOKEN');
+const SCREENSHOTS = required('SCREENSHOT_DIR');
+const CHROMIUM = process.env.CHROMIUM_PATH ?? '/usr/bin/chromium';
+/** Flags for headless software rendering, so that WebGL (Viser's 3D view) works without a GPU. */
+const CHROMIUM_ARGS = [
+  '--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
+  '--enable-unsafe-swiftshader', '--use-angle=swiftshader',
+];
+/** The evaluation runs on a busy 2-core machine. */
+const EVALUATION_TIMEOUT_MS = Number(process.env.EVALUATION_TIMEOUT_S ?? 420) * 1000;
+const REPLAY_TIMEOUT_MS = 90_000;
+/** Viser messages that draw the model: the first of them is the scene arriving. */
+const MODEL_MESSAGES = new Set(['BatchedGlbMessage', 'GlbMessage']);
+const EPISODES = 2;
+const RATE_HZ = 20;
+
+/** A panel facing the user with two target sites (5 cm radius) and one site that is not a target. */
+const DEVICE_XML = `<mujoco model="panel">
+  <worldbody>
+    <body name="panel">
+      <geom name="board" type="box" size="0.01 0.2 0.15" rgba="0.8 0.8 0.85 1"/>
+      <site name="target_play" pos="-0.02 0.08 0.05" size="0.05" rgba="0.2 0.7 0.3 1"/>
+      <site name="target_stop" pos="-0.02 -0.08 -0.05" size="0.05" rgba="0.8 0.2 0.2 1"/>
+      <site name="label" pos="-0.02 0 0.12" size="0.01"/>
+    </body>
+  </worldbody>
+</mujoco>
+`;
+/** Well-formed XML that MuJoCo does not compile: a box needs three half-sizes. */
+const BROKEN_XML = `<mujoco model="broken">
+  <worldbody><body name="panel"><geom name="plate" type="box" size="0.05 0.05"/></body></worldbody>
+</mujoco>
+`;
+
+function required(name) {
+  const value = process.env[name];
+  if (!value) {
+    console.error(`flow: set ${name}`);
+    process.exit(2);
+  }
+  return value;
+}
+
+class FlowError extends Error {}
+
+function check(condition, message) {
+  if (!condition) throw new FlowError(message);
+}
+
+function log(message) {
+  console.log(message);
+}
+
+/** The API, as the test sees it (to compare the page with). */
+async function apiGet(route) {
+  const response = await fetch(`${BASE_URL}/api/v1${route}`, { headers: { Authorization: `Bearer ${TOKEN}` } });
+  if (!response.ok) throw new FlowError(`GET ${route} answered ${response.status}: ${await response.text()}`);
+  return response.json();
+}
+
+async function apiPost(route, body) {
+  const response = await fetch(`${BASE_URL}/api/v1${route}`, {
+    method: 'POST',
+    headers: { Authorization: `Bearer ${TOKEN}`, 'Content-Type': 'application/json' },
+    body: JSON.stringify(body),
+  });
+  if (!response.ok) throw new FlowError(`POST ${route} answered ${response.status}: ${await response.text()}`);
+  return response.json();
+}
+
+async function screenshot(page, name) {
+  const file = path.join(SCREENSHOTS, `${name}.png`);
+  // A full-page screenshot resizes the viewport; Chromium then scrolls a focused text field back into view
+  // at the next input (as for an on-screen keyboard), which would move the page under the next click.
+  const focused = await page.evaluateHandle(() => {
+    const element = document.activeElement;
+    element?.blur();
+    return element;
+  });
+  await page.screenshot({ path: file, fullPage: true });
+  await focused.evaluate((element) => element?.focus({ preventScroll: true }));
+  await focused.dispose();
+  log(`screenshot: ${file}`);
+}
+
+async function readDownload(download) {
+  const chunks = [];
+  for await (const chunk of await download.createReadStream()) chunks.push(chunk);
+  return Buffer.concat(chunks);
+}
+
+/**
+ * The messages of one frame of Viser's websocket, as its client reads them: two little-endian 64-bit sizes
+ * (uncompressed, compressed), then zstd-compressed msgpack {messages: [...]}, then binary buffers.
+ */
+function viserMessages(payload) {
+  if (typeof payload === 'string' || payload.length < 16) return [];
+  const compressedSize = Number(payload.readBigUInt64LE(8));
+  const packed = decompress(new Uint8Array(payload.subarray(16, 16 + compressedSize)));
+  return decode(packed).messages ?? [];
+}
+
+/** Close enough for numbers that went through JSON and String() on both sides: equal, in practice. */
+function sameNumber(a, b) {
+  return Math.abs(a - b) <= 1e-12 * Math.max(1, Math.abs(a), Math.abs(b));
+}
+
+async function signIn(page) {
+  await page.goto(BASE_URL);
+  await page.getByRole('heading', { name: 'Sign in' }).waitFor();
+  // Keyboard only: the token field has the focus, Enter submits.
+  await page.keyboard.type('not-a-token');
+  await page.keyboard.press('Enter');
+  await page.getByText('This token is not valid').waitFor();
+  await screenshot(page, '01-sign-in');
+  await page.getByLabel('API token').fill(TOKEN);
+  await page.keyboard.press('Enter');
+  await page.getByRole('heading', { name: 'Jobs', level: 1 }).waitFor();
+  const stored = await page.evaluate(() => sessionStorage.getItem('simuser.token'));
+  check(stored === TOKEN, 'the token is not kept in sessionStorage');
+  const me = await apiGet('/me');
+  await page.locator('#account-name', { hasText: me.name }).waitFor();
+  log(`step: signed in as ${me.name}`);
+}
+
+async function uploadDevices(page) {
+  await page.getByRole('link', { name: 'Devices' }).click();
+  await page.getByRole('heading', { name: 'Devices', level: 1 }).waitFor();
+  // A bad file through the file picker: the API's detail shows next to the upload.
+  await page.locator('#device-file').setInputFiles({ name: 'broken.xml', mimeType: 'text/xml', buffer: Buffer.from(BROKEN_XML) });
+  const uploadError = page.locator('[data-testid="upload-error"]');
+  await uploadError.waitFor({ state: 'visible', timeout: 120_000 });
+  const errorText = await uploadError.textContent();
+  check(/does not compile/.test(errorText) && errorText.includes('broken.xml'), `unexpected upload error: ${errorText}`);
+  log(`step: bad device refused: ${errorText}`);
+  check((await apiGet('/devices')).length === 0, 'the refused device was stored');
+
+  // The good one by drag and drop; the progress bar shows while it goes up.
+  const transfer = await page.evaluateHandle((xml) => {
+    const data = new DataTransfer();
+    data.items.add(new File([xml], 'panel.xml', { type: 'text/xml' }));
+    return data;
+  }, DEVICE_XML);
+  await page.dispatchEvent('.drop-zone', 'dragover', { dataTransfer: transfer });
+  await page.dispatchEvent('.drop-zone', 'drop', { dataTransfer: transfer });
+  const card = page.locator('li.device', { hasText: 'panel' });
+  await card.waitFor({ timeout: 120_000 });
+  check(!(await uploadError.isVisible()), 'the error of the bad upload is still shown after a good one');
+  await card.locator('.preview img').waitFor({ timeout: 30_000 }).catch(() => {});
+  const devices = await apiGet('/devices');
+  check(devices.length === 1 && devices[0].name === 'panel', `devices after the upload: ${JSON.stringify(devices)}`);
+  const sites = await card.locator('dd').filter({ hasText: 'target_play' }).textContent();
+  check(sites.includes('target_stop') && sites.includes('label'), `the card lists the sites as ${sites}`);
+  await screenshot(page, '02-devices');
+  log(`step: device uploaded by drag and drop: ${devices[0].id}`);
+  return devices[0];
+}
+
+async function startEvaluation(page, device) {
+  await page.locator('li.device', { hasText: 'panel' }).getByRole('button', { name: 'Evaluate on this device' }).click();
+  await page.getByRole('heading', { name: 'New job' }).waitFor();
+  const form = page.locator('form.job-form');
+  await form.waitFor();
+  check((await page.getByLabel('Device', { exact: true }).inputValue()) === device.id, 'the device is not preselected');
+  check((await page.getByLabel('Task', { exact: true }).inputValue()) === 'device', "the task is not the device's target sites");
+  check((await page.getByLabel('Trained user', { exact: true }).inputValue()) === 'shipped:pointing', 'shipped:pointing is not offered first');
+  check(await page.getByLabel('target_play').isChecked(), 'target_play is not ticked');
+  check(!(await page.getByLabel('label', { exact: true }).isChecked()), 'the site "label" is ticked');
+
+  // Client-side validation, as the API's: too many episodes, a position out of reach.
+  await page.getByLabel('Episodes', { exact: true }).fill('1001');
+  await page.getByLabel('forward (x)').fill('2.5');
+  await page.getByRole('button', { name: 'Start the evaluation' }).click();
+  await page.getByText('must be from 1 to 1,000').waitFor();
+  await page.getByText('each must be from -2 to 2 m').waitFor();
+  check((await page.getByLabel('Episodes', { exact: true }).getAttribute('aria-invalid')) === 'true', 'the bad field is not marked invalid');
+  await screenshot(page, '03-new-job-invalid');
+
+  await page.getByLabel('Episodes', { exact: true }).fill(String(EPISODES));
+  await page.getByLabel('forward (x)').fill('0.55');
+  await page.getByLabel('Control rate (Hz)').fill(String(RATE_HZ));
+  await screenshot(page, '04-new-job');
+  await page.getByRole('button', { name: 'Start the evaluation' }).click();
+  await page.waitForURL(/#\/jobs\/[0-9a-f-]{36}$/);
+  const jobId = page.url().split('/').pop();
+  const job = await apiGet(`/jobs/${jobId}`);
+  check(job.kind === 'evaluate' && job.config.user === 'shipped:pointing', `submitted ${JSON.stringify(job.config)}`);
+  check(job.config.episodes === EPISODES && job.config.rate_hz === RATE_HZ, `submitted ${JSON.stringify(job.config)}`);
+  check(job.config.device?.id === device.id && job.config.variant === 'device', `submitted ${JSON.stringify(job.config)}`);
+  check(job.config.device.target_sites === null, 'the default target sites were not sent as null');
+  log(`step: evaluation ${jobId} submitted from the form`);
+  return jobId;
+}
+
+async function watchProgress(page, jobId) {
+  const bar = page.locator('.status-row progress');
+  await bar.waitFor();
+  const seen = new Set();
+  let screenshotTaken = false;
+  const deadline = Date.now() + EVALUATION_TIMEOUT_MS;
+  for (;;) {
+    const status = await page.locator('.status-row [data-status]').getAttribute('data-status');
+    const percent = await bar.getAttribute('data-percent');
+    seen.add(`${status}:${percent}`);
+    if (status === 'running' && !screenshotTaken) {
+      await screenshot(page, '05-job-running');
+      screenshotTaken = true;
+    }
+    if (status === 'succeeded' && percent === '100') break;
+    if (['failed', 'cancelled'].includes(status)) {
+      const error = await page.locator('[data-testid="job-error"]').textContent().catch(() => '');
+      throw new FlowError(`the evaluation ended ${status}: ${error}`);
+    }
+    check(Date.now() < deadline, `the evaluation did not finish in ${EVALUATION_TIMEOUT_MS / 1000} s; seen ${[...seen]}`);
+    await page.waitForTimeout(250);
+  }
+  check((await bar.evaluate((node) => node.value)) === 100, 'the progress bar is not full');
+  log(`step: progress reached 100 % without a reload; seen ${[...seen].join(', ')}`);
+}
+
+async function checkResults(page, jobId) {
+  const summary = await apiGet(`/jobs/${jobId}/summary`);
+  await page.locator('[data-figure="success_rate"]').waitFor();
+  const expected = {
+    success_rate: summary.success_rate,
+    mean_movement_time_s: summary.mean_movement_time_s,
+    mean_trial_time_s: summary.mean_trial_time_s,
+    fitts_a_s: summary.fitts?.a_s,
+    fitts_b_s_per_bit: summary.fitts?.b_s_per_bit,
+    fitts_r_squared: summary.fitts?.r_squared,
+    throughput: summary.throughput?.throughput_bits_per_s,
+    trials: summary.trials,
+  };
+  for (const [figure, value] of Object.entries(expected)) {
+    const shown = await page.locator(`[data-figure="${figure}"]`).getAttribute('data-value');
+    if (Number.isFinite(value)) {
+      check(sameNumber(Number(shown), value), `${figure}: the page shows ${shown}, the summary says ${value}`);
+    } else {
+      check(shown === '', `${figure}: the page shows ${shown}, the summary has none`);
+    }
+  }
+  const successText = await page.locator('[data-figure="success_rate"]').textContent();
+  check(successText === `${(summary.success_rate * 100).toFixed(1)} %`, `success rate shown as ${successText}`);
+  log(`step: headline figures match the summary: ${JSON.stringify(expected)}`);
+
+  // Every plot either shows or says why it is missing.
+  for (const name of ['fitts', 'movement_time', 'projected_by_width', 'min_jerk']) {
+    const plot = page.locator(`figure[data-plot="${name}"]`);
+    await plot.locator('img, .muted').first().waitFor();
+  }
+  const drawn = await page.locator('figure[data-plot] img').count();
+  log(`step: ${drawn} of 4 plots drawn`);
+
+  // The trials table: as many rows as the summary's trials, sortable both ways.
+  const rows = page.locator('table.trials tbody tr');
+  await rows.first().waitFor();
+  check((await rows.count()) === summary.trials, `the table has ${await rows.count()} rows, the summary ${summary.trials} trials`);
+  const header = page.locator('table.trials th[data-column="trial_time_s"]');
+  const column = await page.locator('table.trials th').evaluateAll((nodes) => nodes.findIndex((node) => node.dataset.column === 'trial_time_s'));
+  const values = async () => page.locator(`table.trials tbody tr td:nth-child(${column + 1})`).allTextContents().then((texts) => texts.map(Number));
+  await header.getByRole('button').click();
+  check((await header.getAttribute('aria-sort')) === 'ascending', 'aria-sort is not ascending');
+  const ascending = await values();
+  check(ascending.every((value, i) => i === 0 || ascending[i - 1] <= value), `not ascending: ${ascending}`);
+  await header.getByRole('button').press('Enter');
+  const descending = await values();
+  check(descending.every((value, i) => i === 0 || descending[i - 1] >= value), `not descending: ${descending}`);
+  log('step: trials table sorts by trial time both ways');
+  await screenshot(page, '06-results');
+  return summary;
+}
+
+async function downloadFiles(page, jobId) {
+  const [pdf] = await Promise.all([page.waitForEvent('download'), page.locator('[data-download="report.pdf"]').click()]);
+  const pdfBytes = await readDownload(pdf);
+  check(pdfBytes.subarray(0, 4).toString() === '%PDF', `the PDF starts with ${JSON.stringify(pdfBytes.subarray(0, 8).toString())}`);
+  log(`step: downloaded ${pdf.suggestedFilename()} (${pdfBytes.length} bytes, starts with %PDF)`);
+  const [csv] = await Promise.all([page.waitForEvent('download'), page.locator('[data-download="trials.csv"]').click()]);
+  const header = (await readDownload(csv)).toString().split('\n')[0];
+  check(header.startsWith('episode,trial,'), `trials.csv starts with ${header}`);
+  check(csv.suggestedFilename().includes(jobId.slice(0, 8)), `trials.csv saved as ${csv.suggestedFilename()}`);
+  log(`step: downloaded ${csv.suggestedFilename()}`);
+}
+
+async function openReplay(page) {
+  let clickedAt = null;
+  let firstFrameAt = null;
+  let sceneAt = null;
+  let socketUrl = null;
+  const types = new Set();
+  const decodeErrors = [];
+  page.on('websocket', (socket) => {
+    if (!socket.url().includes('/replay/')) return;
+    socketUrl = socket.url();
+    socket.on('framereceived', ({ payload }) => {
+      if (clickedAt === null) return;
+      firstFrameAt ??= Date.now();
+      try {
+        for (const message of viserMessages(payload)) {
+          types.add(message.type);
+          if (sceneAt === null && MODEL_MESSAGES.has(message.type)) sceneAt = Date.now();
+        }
+      } catch (error) {
+        decodeErrors.push(error.message);
+      }
+    });
+  });
+  const button = page.locator('[data-action="replay"]');
+  clickedAt = Date.now();
+  await button.click();
+  const deadline = Date.now() + REPLAY_TIMEOUT_MS;
+  const replayError = page.locator('[data-testid="replay-error"]');
+  while (sceneAt === null) {
+    if (await replayError.isVisible()) {
+      await screenshot(page, '07-replay');
+      throw new FlowError(`the replay did not start: ${await replayError.textContent()}`);
+    }
+    check(Date.now() < deadline,
+      `no model from the replay's websocket within ${REPLAY_TIMEOUT_MS / 1000} s (socket: ${socketUrl}; ` +
+      `messages: ${[...types].join(', ') || 'none'}; undecodable frames: ${decodeErrors.slice(0, 3).join('; ') || 'none'})`);
+    await page.waitForTimeout(50);
+  }
+  log(`replay_first_frame_ms: ${sceneAt - clickedAt}`);
+  log(`replay_first_websocket_frame_ms: ${firstFrameAt - clickedAt}`);
+  // The viewer draws into a WebGL canvas (software rendered here); give it a moment before the screenshot.
+  const viewer = page.frames().find((frame) => frame.url().includes('/replay/'));
+  check(viewer, 'the replay is not shown in the page');
+  await viewer.waitForFunction(() => [...document.querySelectorAll('canvas')].some((node) => node.width > 0 && node.height > 0), null, { timeout: 30_000 });
+  await page.waitForTimeout(3000);
+  await screenshot(page, '07-replay');
+  log(`step: replay scene (${[...types].filter((type) => MODEL_MESSAGES.has(type)).join(', ')}) arrived over ${socketUrl}`);
+  return sceneAt - clickedAt;
+}
+
+async function compare(page, firstId, secondId) {
+  const [first, second] = await Promise.all([apiGet(`/jobs/${firstId}/summary`), apiGet(`/jobs/${secondId}/summary`)]);
+  await page.goto(`${BASE_URL}/#/compare?a=${firstId}&b=${secondId}`);
+  await page.getByRole('heading', { name: 'Compare two evaluations' }).waitFor();
+  const row = page.locator('table.compare tr[data-figure="success_rate"]');
+  await row.waitFor();
+  const shown = await row.locator('td').evaluateAll((cells) => cells.slice(0, 2).map((cell) => cell.dataset.value));
+  check(sameNumber(Number(shown[0]), first.success_rate) && sameNumber(Number(shown[1]), second.success_rate),
+    `compare shows success rates ${shown}, the summaries ${first.success_rate} and ${second.success_rate}`);
+  await page.locator('figure[data-plot="fitts"]').nth(1).waitFor();
+  check((await page.locator('figure[data-plot="fitts"]').count()) === 2, 'the two Fitts plots are not side by side');
+  await page.waitForTimeout(500);
+  await screenshot(page, '09-compare');
+  log('step: comparison shows both evaluations');
+}
+
+async function waitForJob(jobId) {
+  const deadline = Date.now() + EVALUATION_TIMEOUT_MS;
+  for (;;) {
+    const job = await apiGet(`/jobs/${jobId}`);
+    if (job.status === 'succeeded') return job;
+    check(!['failed', 'cancelled'].includes(job.status), `job ${jobId} ended ${job.status}: ${job.error}`);
+    check(Date.now() < deadline, `job ${jobId} did not finish`);
+    await new Promise((resolve) => setTimeout(resolve, 500));
+  }
+}
+
+async function jobsList(page, jobIds) {
+  await page.getByRole('link', { name: 'Jobs', exact: true }).click();
+  await page.getByRole('heading', { name: 'Jobs', level: 1 }).waitFor();
+  for (const jobId of jobIds) {
+    const row = page.locator(`tr[data-job-id="${jobId}"]`);
+    await row.waitFor();
+    check((await row.getAttribute('data-status')) === 'succeeded', `job ${jobId} is listed as ${await row.getAttribute('data-status')}`);
+    check((await row.locator('progress').getAttribute('data-percent')) === '100', `job ${jobId} is not at 100 % in the list`);
+  }
+  await screenshot(page, '08-jobs');
+  log('step: jobs list shows the evaluations succeeded');
+}
+
+/** A training from the form, fine-tuning the shipped user on the ISO circle; cancelled while it waits. */
+async function startAndCancelTraining(page) {
+  await page.getByRole('link', { name: 'New job' }).click();
+  await page.locator('form.job-form').waitFor();
+  await page.getByLabel('Train a new user').check();
+  check(await page.getByLabel('Trained user', { exact: true }).isHidden(), 'the evaluated user is asked for a training');
+  await page.getByLabel('Start from').selectOption('shipped:pointing');
+  await page.getByLabel('Task', { exact: true }).selectOption('iso');
+  await page.getByLabel('Smallest target radius (m)').fill('0.2');
+  await page.getByRole('button', { name: 'Start the training' }).click();
+  await page.getByText('must not be smaller than the smallest radius').waitFor();
+  await page.getByLabel('Smallest target radius (m)').fill('0.05');
+  await page.getByLabel('Training budget (total environment steps)').fill('4096');
+  await screenshot(page, '10-new-training');
+  await page.getByRole('button', { name: 'Start the training' }).click();
+  await page.waitForURL(/#\/jobs\/[0-9a-f-]{36}$/);
+  const jobId = page.url().split('/').pop();
+  const { config } = await apiGet(`/jobs/${jobId}`);
+  check(config.training.init_from === 'pointing' && config.training.total_steps === 4096, `training config ${JSON.stringify(config.training)}`);
+  check(config.task_params.variant === 'iso' && config.curriculum.length === 0, `task ${JSON.stringify(config.task_params)}, curriculum ${JSON.stringify(config.curriculum)}`);
+  check(config.perception.target === true, "the shipped user's perception was not kept");
+  await page.getByRole('button', { name: 'Cancel job' }).click();
+  await page.locator('.status-row [data-status="cancelled"], .status-row [data-status="cancelling"]').waitFor();
+  log(`step: training ${jobId} submitted from the form (from the shipped user, ISO targets) and cancelled`);
+}
+
+async function deleteDevice(page) {
+  await page.getByRole('link', { name: 'Devices' }).click();
+  const card = page.locator('li.device', { hasText: 'panel' });
+  await card.getByRole('button', { name: 'Delete panel' }).click();
+  const dialog = page.getByRole('dialog', { name: 'Delete panel?' });
+  await dialog.waitFor();
+  await dialog.getByRole('button', { name: 'Keep it' }).click();
+  check(await card.isVisible(), 'the device went although the deletion was not confirmed');
+  await card.getByRole('button', { name: 'Delete panel' }).click();
+  await dialog.getByRole('button', { name: 'Delete device' }).click();
+  await card.waitFor({ state: 'detached' });
+  check((await apiGet('/devices')).length === 0, 'the device is still stored');
+  log('step: device deleted after confirmation');
+}
+
+async function signOut(page) {
+  await page.getByRole('button', { name: 'Sign out' }).click();
+  await page.getByRole('heading', { name: 'Sign in' }).waitFor();
+  check((await page.evaluate(() => sessionStorage.getItem('simuser.token'))) === null, 'the token outlived the sign-out');
+  log('step: signed out');
+}
+
+async function main() {
+  await mkdir(SCREENSHOTS, { recursive: true });
+  const browser = await chromium.launch({ executablePath: CHROMIUM, args: CHROMIUM_ARGS });
+  const context = await browser.newContext({ viewport: { width: 1440, height: 900 }, acceptDownloads: true });
+  const page = await context.newPage();
+  page.setDefaultTimeout(30_000);
+  const pageErrors = [];
+  page.on('pageerror', (error) => pageErrors.push(error.message));
+  if (process.env.FLOW_DEBUG) page.on('console', (message) => log(`console.${message.type()}: ${message.text()}`));
+  try {
+    await signIn(page);
+    const device = await uploadDevices(page);
+    const jobId = await startEvaluation(page, device);
+    // A second evaluation to compare with, queued behind the first: the paper's ISO circle, no device.
+    const second = await apiPost('/jobs', { kind: 'evaluate', task: { user: 'shipped:pointing', episodes: 1, rate_hz: RATE_HZ, variant: 'iso' } });
+    await watchProgress(page, jobId);
+    await checkResults(page, jobId);
+    await downloadFiles(page, jobId);
+    let replayError = null;
+    try {
+      await openReplay(page);
+    } catch (error) {
+      // Go on with the rest of the flow, and fail at the end.
+      replayError = error;
+      log(`step: REPLAY FAILED: ${error.message}`);
+    }
+    await waitForJob(second.id);
+    await jobsList(page, [jobId, second.id]);
+    await compare(page, jobId, second.id);
+    await startAndCancelTraining(page);
+    await deleteDevice(page);
+    await signOut(page);
+    check(pageErrors.length === 0, `uncaught errors in the page: ${pageErrors.join('; ')}`);
+    if (replayError) throw replayError;
+    log('flow: passed');
+  } catch (error) {
+    await screenshot(page, 'failure').catch(() => {});
+    console.error(`flow: FAILED: ${error instanceof FlowError ? error.message : error.stack}`);
+    if (pageErrors.length) console.error(`uncaught errors in the page: ${pageErrors.join('; ')}`);
+    process.exitCode = 1;
+  } finally {
+    await browser.close();
+  }
+}
+
+await main();

@@ -1,0 +1,121 @@
+"""The web UI's form checks (frontend/web/js/validate.js) give the API's verdicts: what the API refuses, the form
+refuses before sending it, and what the form sends, the API takes."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from typing import Any
+
+import pytest
+from pydantic import ValidationError
+
+from backend.schemas import EvaluateJobIn
+from sim.tasks.pointing import PointingConfig
+from tests.backend.conftest import REPO_ROOT
+
+VERDICTS_SCRIPT = REPO_ROOT / "tests" / "frontend" / "js" / "verdicts.mjs"
+DEVICE_ID = "0b7a9c3e-58f4-4a44-9a8e-3f1d2c4b5a69"
+BASE = {"user": "shipped:pointing", "episodes": 10, "rate_hz": 100.0, "seed": 0}
+
+EVALUATE_CASES: list[dict[str, Any]] = [
+    BASE,
+    {"user": "shipped:pointing"},
+    {**BASE, "user": DEVICE_ID},
+    {**BASE, "user": "pointing"},
+    {**BASE, "user": "shipped:"},
+    {**BASE, "user": "shipped:-x"},
+    {**BASE, "user": "shipped:" + "a" * 64},
+    {**BASE, "user": "shipped:" + "a" * 65},
+    *({**BASE, "episodes": value} for value in (0, 1, 1000, 1001, 2.5)),
+    *({**BASE, "rate_hz": value} for value in (19.99, 20, 20.5, 500, 500.01)),
+    *({**BASE, "seed": value} for value in (-1, 0, 2**31 - 1, 2**31)),
+    *({**BASE, "variant": value} for value in ("random", "iso", None, "grid", "device")),
+    {**BASE, "variant": "device", "device": {"id": DEVICE_ID}},
+    {**BASE, "device": {"id": DEVICE_ID, "position_m": [0.55, -0.1, 0], "euler_deg": [0, 0, 0], "target_sites": None}},
+    *({**BASE, "device": {"id": DEVICE_ID, "position_m": [x, 0, 0]}} for x in (-2, 2, 2.001, -2.5)),
+    {**BASE, "device": {"id": DEVICE_ID, "position_m": [0, 0]}},
+    *({**BASE, "device": {"id": DEVICE_ID, "euler_deg": [0, angle, 0]}} for angle in (-360, 360, 360.5)),
+    *({**BASE, "device": {"id": DEVICE_ID, "target_sites": sites}} for sites in ([], ["target"], ["a"] * 100)),
+    {**BASE, "device": {"id": DEVICE_ID, "target_sites": ["a"] * 101}},
+    {**BASE, "device": {"id": "not-an-id"}},
+    {**BASE, "device": {"id": DEVICE_ID, "colour": "red"}},
+    {**BASE, "episode": 3},
+]
+
+#: Site names that form and API refuse: 1 to 200 characters, none a control character (pydantic searches a field's
+#: pattern rather than matching it whole, so DevicePlacementIn's is anchored).
+STRICTER_SITE_NAMES = ["a\nb", "x" * 201]
+
+TASK_PARAM_CASES: list[dict[str, Any]] = [
+    {},
+    {"variant": "iso"},
+    {"variant": "device"},
+    {"targets_per_episode": 1},
+    {"targets_per_episode": 0},
+    {"target_radius_min_m": 0.05, "target_radius_max_m": 0.05},
+    {"target_radius_min_m": 0.06, "target_radius_max_m": 0.05},
+    {"target_radius_min_m": 0.0},
+    {"dwell_time_s": 0.0},
+    {"trial_timeout_s": -1.0},
+    {"dwell_time_s": 0.1, "trial_timeout_s": 10.0, "targets_per_episode": 3},
+]
+
+
+def _api_accepts(task: dict[str, Any]) -> bool:
+    try:
+        EvaluateJobIn.model_validate({"kind": "evaluate", "task": task})
+    except ValidationError:
+        return False
+    return True
+
+
+def _pointing_accepts(params: dict[str, Any]) -> bool:
+    try:
+        PointingConfig(**params)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+@pytest.fixture(scope="module")
+def verdicts() -> dict[str, list[list[str]]]:
+    node = shutil.which("node")
+    if node is None:
+        pytest.fail("node is not installed; scripts/setup.sh installs it")
+    stricter = [{**BASE, "device": {"id": DEVICE_ID, "target_sites": [name]}} for name in STRICTER_SITE_NAMES]
+    cases = {"evaluate": [*EVALUATE_CASES, *stricter], "task_params": TASK_PARAM_CASES}
+    result = subprocess.run(
+        [node, str(VERDICTS_SCRIPT)], input=json.dumps(cases), capture_output=True, text=True, timeout=60, check=False
+    )
+    assert result.returncode == 0, result.stderr
+    answer: dict[str, list[list[str]]] = json.loads(result.stdout)
+    return answer
+
+
+@pytest.mark.parametrize("index", range(len(EVALUATE_CASES)))
+def test_the_form_refuses_an_evaluation_exactly_when_the_api_does(
+    verdicts: dict[str, list[list[str]]], index: int
+) -> None:
+    task = EVALUATE_CASES[index]
+    wrong = verdicts["evaluate"][index]
+    assert (not wrong) == _api_accepts(task), f"{task}: the form finds {wrong or 'nothing'} wrong"
+
+
+@pytest.mark.parametrize("index", range(len(TASK_PARAM_CASES)))
+def test_the_form_refuses_task_parameters_exactly_when_the_pointing_task_does(
+    verdicts: dict[str, list[list[str]]], index: int
+) -> None:
+    params = TASK_PARAM_CASES[index]
+    wrong = verdicts["task_params"][index]
+    assert (not wrong) == _pointing_accepts(params), f"{params}: the form finds {wrong or 'nothing'} wrong"
+
+
+def test_the_form_refuses_site_names_with_control_characters_or_over_200_characters(
+    verdicts: dict[str, list[list[str]]],
+) -> None:
+    assert verdicts["evaluate"][len(EVALUATE_CASES) :] == [["target_sites"]] * len(STRICTER_SITE_NAMES)
+    for name in STRICTER_SITE_NAMES:
+        assert not _api_accepts({**BASE, "device": {"id": DEVICE_ID, "target_sites": [name]}}), repr(name)
+    assert _api_accepts({**BASE, "device": {"id": DEVICE_ID, "target_sites": ["x" * 200, "Knöpfe #1"]}})
