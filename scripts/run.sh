@@ -14,6 +14,6 @@ export PORT=${PORT:-8000}
 worker=$!
 trap 'kill "$worker" 2>/dev/null; wait "$worker" 2>/dev/null' EXIT INT TERM
 
-echo "simuser: API on http://127.0.0.1:$PORT (OpenAPI: http://127.0.0.1:$PORT/docs), data in $SIMUSER_DATA_DIR"
+echo "simuser: open http://127.0.0.1:$PORT/ in a browser (OpenAPI: http://127.0.0.1:$PORT/docs), data in $SIMUSER_DATA_DIR"
 echo "simuser: create a user and its API token with: SIMUSER_DATA_DIR=$SIMUSER_DATA_DIR $VENV/bin/simuser users create NAME"
 "$VENV/bin/simuser" serve
