@@ -144,9 +144,7 @@ class PointingTask:
 
     def __init__(self, config: PointingConfig, landmarks: BodyLandmarks):
         self.config = config
-        # The body faces +x with +y to its left, so "right" is -y.
-        offset = np.array([config.plane_offset_forward_m, -config.plane_offset_right_m, 0.0])
-        self._plane_centre = landmarks.shoulder + offset
+        self._shoulder = landmarks.shoulder
         self.target_position = self._plane_centre.copy()
         self.target_radius_m = config.target_radius_max_m
         self._mocap_id = -1
@@ -155,9 +153,15 @@ class PointingTask:
         self._targets_done = 0
         self._inside_s = 0.0
         self._trial_s = 0.0
-        self._shoulder = landmarks.shoulder
         self.site_targets: list[SiteTarget] = []
         self.target_name = ""
+
+    @property
+    def _plane_centre(self) -> np.ndarray:
+        """The target plane's centre, from the config (a curriculum may move it between episodes)."""
+        c = self.config
+        # The body faces +x with +y to its left, so "right" is -y.
+        return self._shoulder + np.array([c.plane_offset_forward_m, -c.plane_offset_right_m, 0.0])
 
     # -- scene --------------------------------------------------------------------------------
     @property

@@ -248,3 +248,15 @@ def test_a_device_beside_random_targets_changes_neither_the_arm_nor_the_targets(
     assert beside.model.nbody > plain.model.nbody
     plain.close()
     beside.close()
+
+
+def test_a_curriculum_can_move_and_shrink_the_target_plane_between_episodes():
+    env = SimUserEnv(vision=False)
+    env.update_task_config(plane_offset_right_m=-0.05, plane_width_m=0.30, plane_height_m=0.20)
+    shoulder = landmarks().shoulder
+    for seed in range(20):
+        env.reset(seed=seed)
+        offset = env.task.target_position - shoulder
+        assert offset[0] == pytest.approx(0.55)
+        assert 0.05 - 0.15 <= offset[1] <= 0.05 + 0.15 and -0.10 <= offset[2] <= 0.10
+    env.close()
