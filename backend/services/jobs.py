@@ -127,7 +127,10 @@ def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task:
     if task.device is not None:
         device_id = str(task.device.id)
         _check_device_targets(session, owner_id, device_id, task)
-    job = Job(owner_id=owner_id, kind=JobKind.EVALUATE.value, config=task.model_dump(mode="json"), device_id=device_id)
+    config = task.model_dump(mode="json")
+    # Only the parameters the request changes: the rest are the trained user's.
+    config["task_params"] = task.task_params.model_dump(mode="json", exclude_none=True)
+    job = Job(owner_id=owner_id, kind=JobKind.EVALUATE.value, config=config, device_id=device_id)
     return _submit(session, queue, job)
 
 

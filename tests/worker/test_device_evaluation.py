@@ -140,6 +140,7 @@ def test_an_evaluation_can_change_the_task_parameters_the_user_was_trained_with(
     params = {"targets_per_episode": 3, "dwell_time_s": 0.2, "target_radius_min_m": 0.1, "target_radius_max_m": 0.12}
     job = stack.submit(stack.alice, "evaluate", {"user": "shipped:pointing", "episodes": 2, "rate_hz": 20,
                                                  "task_params": params})  # fmt: skip
+    assert job["config"]["task_params"] == params  # only what the request changes
     done = stack.wait_until_finished(stack.alice, job["id"], timeout_s=120)
     assert done["status"] == "succeeded", done
     with stack.server.client(stack.alice) as client:

@@ -65,7 +65,13 @@ def test_training_job_succeeds_with_its_progress_and_resolved_config(stack: Stac
 
 @pytest.mark.slow
 def test_evaluation_of_a_training_job_serves_its_results(stack: Stack, evaluated: dict[str, Any]) -> None:
-    assert evaluated["config"] == {"user": evaluated["config"]["user"], **TINY_EVALUATION, "seed": 0}
+    assert evaluated["config"] == {
+        "user": evaluated["config"]["user"],
+        **TINY_EVALUATION,
+        "seed": 0,
+        "device": None,
+        "task_params": {},
+    }
     with stack.server.client(stack.alice) as client:
         summary = client.get(f"/api/v1/jobs/{evaluated['id']}/summary")
         trials = client.get(f"/api/v1/jobs/{evaluated['id']}/trials.csv")
