@@ -49,7 +49,7 @@ def plot_fitts(fit: FittsFit, out_dir: Path, trials: TrialTable | None = None, n
     ax.set_ylabel("Movement time MT [s]")
     ax.set_title(f"Fitts' law, {fit.n_trials} hit trials")
     ax.legend()
-    return _save(fig, out_dir, name)
+    return save_figure(fig, out_dir, name)
 
 
 def plot_projected_by_width(
@@ -69,7 +69,7 @@ def plot_projected_by_width(
     velocity_ax.set_xlabel("Time since trial start [s]")
     position_ax.set_title("Effect of target width on the mean projected trajectory")
     position_ax.legend()
-    return _save(fig, out_dir, name)
+    return save_figure(fig, out_dir, name)
 
 
 def plot_min_jerk(comparison: MinimumJerkComparison, out_dir: Path, name: str = "min_jerk") -> list[Path]:
@@ -86,7 +86,7 @@ def plot_min_jerk(comparison: MinimumJerkComparison, out_dir: Path, name: str = 
     for ax in (position_ax, velocity_ax):
         ax.set_xlabel("Time since trial start [s]")
         ax.legend()
-    return _save(fig, out_dir, name)
+    return save_figure(fig, out_dir, name)
 
 
 def plot_movement_time(movement_times_s: Sequence[float], out_dir: Path, name: str = MOVEMENT_TIME_PLOT) -> list[Path]:
@@ -99,10 +99,10 @@ def plot_movement_time(movement_times_s: Sequence[float], out_dir: Path, name: s
     ax.set_xlabel("Movement time MT [s]")
     ax.set_ylabel("Hit trials")
     ax.set_title(f"Movement-time distribution, {len(movement_times_s)} hit trials")
-    return _save(fig, out_dir, name)
+    return save_figure(fig, out_dir, name)
 
 
-def _save(fig: Figure, out_dir: Path, name: str) -> list[Path]:
+def save_figure(fig: Figure, out_dir: Path, name: str) -> list[Path]:
     """Write ``name``.svg and ``name``.png into ``out_dir`` and free the figure."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / f"{name}.svg", out_dir / f"{name}.png"]

@@ -3,20 +3,20 @@ hands a user of one of these tasks to :func:`evaluate_task`."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sim.evaluations import choice_reaction, remote_driving, tracking
+from sim.evaluations.common import Progress, TaskEpisodes, check_options, full_summary, user_env, write_results
 
 if TYPE_CHECKING:
     from sim.evaluation import User
 
-#: Task name -> its evaluation, called with the arguments of :func:`evaluate_task`.
-TASK_EVALUATIONS: dict[str, Callable[..., dict[str, Any]]] = {
-    "tracking": tracking.evaluate,
-    "remote_driving": remote_driving.evaluate,
-    "choice_reaction": choice_reaction.evaluate,
+#: Task name -> its evaluation.
+TASK_EVALUATIONS: dict[str, TaskEpisodes] = {
+    "tracking": tracking.run_episodes,
+    "remote_driving": remote_driving.run_episodes,
+    "choice_reaction": choice_reaction.run_episodes,
 }
 
 
@@ -30,7 +30,7 @@ def evaluate_task(
     variant: str | None = None,
     task_params: dict[str, Any] | None = None,
     device_preview: Path | None = None,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Progress | None = None,
 ) -> dict[str, Any]:
     """Evaluate ``user`` on its task; the files written are described in the task's module.
 
@@ -38,18 +38,14 @@ def evaluate_task(
     done, episodes in all) after each episode.
     """
     try:
-        run = TASK_EVALUATIONS[user.config.task]
+        run_episodes = TASK_EVALUATIONS[user.config.task]
     except KeyError:
         valid = ", ".join(["pointing", *sorted(TASK_EVALUATIONS)])
         raise ValueError(f"no evaluation for task {user.config.task!r}; evaluated tasks: {valid}") from None
-    return run(
-        user,
-        out_dir,
-        episodes=episodes,
-        rate_hz=rate_hz,
-        seed=seed,
-        variant=variant,
-        task_params=task_params or {},
-        device_preview=device_preview,
-        progress=progress,
-    )
+    check_options(user, episodes, variant)
+    env = user_env(user, rate_hz, **(task_params or {}))
+    results = run_episodes(user, env, episodes=episodes, seed=seed, progress=progress, plots_dir=out_dir / "plots")
+    env.close()
+    summary = full_summary(user, rate_hz, seed, results)
+    write_results(out_dir, env, results, summary, device_preview)
+    return summary

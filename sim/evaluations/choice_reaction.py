@@ -26,18 +26,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sim.evaluations.common import (
-    Progress,
-    StepLog,
-    check_options,
-    episode_steps,
-    mean_or_none,
-    save_figure,
-    summary_footer,
-    summary_header,
-    user_env,
-    write_results,
-)
+from sim.env import SimUserEnv
+from sim.evaluations.common import Progress, StepLog, TaskResults, effort_summary, episode_steps, mean_or_none
+from sim.plots import save_figure
 from sim.tasks.choice_reaction import BUTTON_COLOURS, ChoiceReactionTask
 
 if TYPE_CHECKING:
@@ -50,20 +41,9 @@ TRIAL_COLUMNS = (
 HISTOGRAM_BINS = 20
 
 
-def evaluate(
-    user: User,
-    out_dir: Path,
-    *,
-    episodes: int,
-    rate_hz: float,
-    seed: int,
-    variant: str | None = None,
-    task_params: dict[str, Any] | None = None,
-    device_preview: Path | None = None,
-    progress: Progress | None = None,
-) -> dict[str, Any]:
-    check_options(user, episodes, variant)
-    env = user_env(user, rate_hz, **(task_params or {}))
+def run_episodes(
+    user: User, env: SimUserEnv, *, episodes: int, seed: int, progress: Progress | None, plots_dir: Path
+) -> TaskResults:
     task = env.task
     assert isinstance(task, ChoiceReactionTask)
     colours = list(BUTTON_COLOURS)
@@ -98,7 +78,6 @@ def evaluate(
         episode_times.append(time_s)
         if progress is not None:
             progress(episode + 1, episodes)
-    env.close()
 
     correct = [row for row in rows if row["correct"]]
     accuracy = len(correct) / len(rows)
@@ -112,10 +91,8 @@ def evaluate(
             "correct": len(answered),
             "mean_reaction_time_s": mean_or_none([row["reaction_time_s"] for row in answered]),
         }
-    total_steps = sum(1 for t in log.steps["time_s"] if t > 0)
-    plot_reaction_times(rows, out_dir / "plots")
+    plot_reaction_times(rows, plots_dir)
     summary: dict[str, Any] = {
-        **summary_header(user, episodes, rate_hz, seed),
         "trials": len(rows),
         "success_rate": accuracy,
         "accuracy": accuracy,
@@ -127,10 +104,7 @@ def evaluate(
         "mean_episode_time_s": float(np.mean(episode_times)),
         "sd_episode_time_s": float(np.std(episode_times)),
         "by_button": by_button,
-        "effort": {
-            "mean_per_trial": float(np.mean([row["effort"] for row in rows])),
-            "mean_per_step": float(sum(row["effort"] for row in rows) / max(total_steps, 1)),
-        },
+        "effort": effort_summary(rows, log, "trial"),
         "figures": {
             "Stimuli": str(len(rows)),
             "Accuracy": f"{100 * accuracy:.1f} %",
@@ -144,12 +118,8 @@ def evaluate(
             + ("no correct press" if mean_reaction is None else f"mean reaction time {mean_reaction:.3f} s")
             + f", episode time {np.mean(episode_times):.2f} s"
         ),
-        **summary_footer(user),
     }
-    write_results(
-        out_dir, env=env, columns=TRIAL_COLUMNS, rows=rows, log=log, summary=summary, device_preview=device_preview
-    )
-    return summary
+    return TaskResults(TRIAL_COLUMNS, rows, log, episodes, summary)
 
 
 def plot_reaction_times(rows: list[dict[str, Any]], out_dir: Path, name: str = "reaction_times") -> list[Path]:

@@ -19,23 +19,18 @@ from __future__ import annotations
 import csv
 import json
 from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import mujoco
 import numpy as np
 import torch
-from matplotlib.figure import Figure
 
 from sim.body import INDEPENDENT_JOINTS, MUSCLES, joint_name
 from sim.config import ConfigError, to_mapping
 from sim.env import SimUserEnv
 from sim.files import write_atomic
-from sim.plots import FIGURE_DPI
 from sim.report import write_report
 from sim.scene import BODY_PREFIX
 from sim.training import library_versions, make_env
@@ -112,6 +107,31 @@ class StepLog:
         return arrays
 
 
+@dataclass(frozen=True)
+class TaskResults:
+    """What a task's episodes hand to :func:`sim.evaluations.evaluate_task` to write."""
+
+    columns: Sequence[str]
+    """The columns of ``trials.csv``."""
+    rows: list[dict[str, Any]]
+    """The rows of ``trials.csv``."""
+    log: StepLog
+    """The per-step arrays of ``trajectories.npz``."""
+    episodes: int
+    """Episodes run; a task may run more than asked for."""
+    summary: dict[str, Any]
+    """The task's own keys of ``summary.json``."""
+
+
+class TaskEpisodes(Protocol):
+    """A task's evaluation: run ``episodes`` from ``seed`` on in ``env``, draw the task's figures into
+    ``plots_dir``, and call ``progress`` after each episode."""
+
+    def __call__(
+        self, user: User, env: SimUserEnv, *, episodes: int, seed: int, progress: Progress | None, plots_dir: Path
+    ) -> TaskResults: ...
+
+
 def check_options(user: User, episodes: int, variant: str | None) -> None:
     if episodes < 1:
         raise ConfigError("episodes must be at least 1")
@@ -119,35 +139,37 @@ def check_options(user: User, episodes: int, variant: str | None) -> None:
         raise ConfigError(f"task variants exist for pointing only, not for {user.config.task!r}")
 
 
-def summary_header(user: User, episodes: int, rate_hz: float, seed: int) -> dict[str, Any]:
-    return {"user": user.name, "task": user.config.task, "episodes": episodes, "rate_hz": rate_hz, "seed": seed}
+def full_summary(user: User, rate_hz: float, seed: int, results: TaskResults) -> dict[str, Any]:
+    """``summary.json``: the user and the options, the task's keys, then the config and the versions."""
+    return {
+        "user": user.name, "task": user.config.task, "episodes": results.episodes, "rate_hz": rate_hz, "seed": seed,
+        **results.summary, "config": to_mapping(user.config), "versions": library_versions(),
+    }  # fmt: skip
 
 
-def summary_footer(user: User) -> dict[str, Any]:
-    return {"config": to_mapping(user.config), "versions": library_versions()}
+def effort_summary(rows: Sequence[dict[str, Any]], log: StepLog, row_name: str) -> dict[str, float]:
+    """Mean effort per row of ``trials.csv`` (the key ``mean_per_<row_name>``) and per control step."""
+    steps = sum(1 for time_s in log.steps["time_s"] if time_s > 0)
+    return {
+        f"mean_per_{row_name}": float(np.mean([row["effort"] for row in rows])),
+        "mean_per_step": float(sum(row["effort"] for row in rows) / max(steps, 1)),
+    }
 
 
 def write_results(
-    out_dir: Path,
-    *,
-    env: SimUserEnv,
-    columns: Sequence[str],
-    rows: Sequence[dict[str, Any]],
-    log: StepLog,
-    summary: dict[str, Any],
-    device_preview: Path | None,
+    out_dir: Path, env: SimUserEnv, results: TaskResults, summary: dict[str, Any], device_preview: Path | None
 ) -> None:
     """Write ``trials.csv``, ``trajectories.npz``, ``model.mjb``, ``summary.json`` and the reports."""
     out_dir.mkdir(parents=True, exist_ok=True)
 
     def write_trials(tmp: Path) -> None:
         with open(tmp, "w", newline="") as file:
-            writer = csv.DictWriter(file, fieldnames=list(columns))
+            writer = csv.DictWriter(file, fieldnames=list(results.columns))
             writer.writeheader()
-            writer.writerows(rows)
+            writer.writerows(results.rows)
 
     write_atomic(out_dir / "trials.csv", write_trials)
-    arrays = log.arrays()
+    arrays = results.log.arrays()
 
     def write_npz(tmp: Path) -> None:
         with open(tmp, "wb") as file:
@@ -161,14 +183,3 @@ def write_results(
 
 def mean_or_none(values: Sequence[float]) -> float | None:
     return float(np.mean(values)) if len(values) else None
-
-
-def save_figure(fig: Figure, out_dir: Path, name: str) -> list[Path]:
-    """Write ``name``.svg and ``name``.png into ``out_dir`` and free the figure."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / f"{name}.svg", out_dir / f"{name}.png"]
-    fig.tight_layout()
-    for path in paths:
-        fig.savefig(path, dpi=FIGURE_DPI)
-    plt.close(fig)
-    return paths

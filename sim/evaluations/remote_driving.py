@@ -28,18 +28,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sim.evaluations.common import (
-    Progress,
-    StepLog,
-    check_options,
-    episode_steps,
-    mean_or_none,
-    save_figure,
-    summary_footer,
-    summary_header,
-    user_env,
-    write_results,
-)
+from sim.env import SimUserEnv
+from sim.evaluations.common import Progress, StepLog, TaskResults, effort_summary, episode_steps, mean_or_none
+from sim.plots import save_figure
 from sim.tasks.remote_driving import RemoteDrivingTask
 
 if TYPE_CHECKING:
@@ -55,20 +46,9 @@ STEP_EXTRAS = (
 )  # fmt: skip
 
 
-def evaluate(
-    user: User,
-    out_dir: Path,
-    *,
-    episodes: int,
-    rate_hz: float,
-    seed: int,
-    variant: str | None = None,
-    task_params: dict[str, Any] | None = None,
-    device_preview: Path | None = None,
-    progress: Progress | None = None,
-) -> dict[str, Any]:
-    check_options(user, episodes, variant)
-    env = user_env(user, rate_hz, **(task_params or {}))
+def run_episodes(
+    user: User, env: SimUserEnv, *, episodes: int, seed: int, progress: Progress | None, plots_dir: Path
+) -> TaskResults:
     task = env.task
     assert isinstance(task, RemoteDrivingTask)
     half_box = task.config.target_length_m / 2
@@ -117,17 +97,14 @@ def evaluate(
         })  # fmt: skip
         if progress is not None:
             progress(episode + 1, episodes)
-    env.close()
 
     parked_at_end = float(np.mean([row["parked_at_end"] for row in rows]))
     park_times = [row["time_to_park_s"] for row in rows if row["time_to_park_s"] != ""]
     touch_times = [row["first_touch_s"] for row in rows if row["first_touch_s"] != ""]
     parked_fraction = float(np.mean([row["parked_fraction"] for row in rows]))
-    total_steps = sum(1 for t in log.steps["time_s"] if t > 0)
-    plot_distances(log, half_box, out_dir / "plots")
+    plot_distances(log, half_box, plots_dir)
     mean_park = mean_or_none(park_times)
     summary: dict[str, Any] = {
-        **summary_header(user, episodes, rate_hz, seed),
         "trials": episodes,
         "success_rate": parked_at_end,
         "parked_at_end_rate": parked_at_end,
@@ -137,10 +114,7 @@ def evaluate(
         "mean_time_to_touch_s": mean_or_none(touch_times),
         "parked_fraction": parked_fraction,
         "box_half_length_m": half_box,
-        "effort": {
-            "mean_per_episode": float(np.mean([row["effort"] for row in rows])),
-            "mean_per_step": float(sum(row["effort"] for row in rows) / max(total_steps, 1)),
-        },
+        "effort": effort_summary(rows, log, "episode"),
         "figures": {
             "Episodes": str(episodes),
             "Parked at the end": f"{100 * parked_at_end:.1f} %",
@@ -152,12 +126,8 @@ def evaluate(
             f"{episodes} episodes, parked at the end in {parked_at_end:.0%}, "
             + ("never parked" if mean_park is None else f"time to park {mean_park:.2f} s")
         ),
-        **summary_footer(user),
     }
-    write_results(
-        out_dir, env=env, columns=TRIAL_COLUMNS, rows=rows, log=log, summary=summary, device_preview=device_preview
-    )
-    return summary
+    return TaskResults(TRIAL_COLUMNS, rows, log, episodes, summary)
 
 
 def plot_distances(

@@ -28,18 +28,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sim.evaluations.common import (
-    Progress,
-    StepLog,
-    check_options,
-    episode_steps,
-    mean_or_none,
-    save_figure,
-    summary_footer,
-    summary_header,
-    user_env,
-    write_results,
-)
+from sim.env import SimUserEnv
+from sim.evaluations.common import Progress, StepLog, TaskResults, effort_summary, episode_steps, mean_or_none
+from sim.plots import save_figure
 from sim.tasks.tracking import TrackingTask
 
 if TYPE_CHECKING:
@@ -54,22 +45,11 @@ TRIAL_COLUMNS = (
 )  # fmt: skip
 
 
-def evaluate(
-    user: User,
-    out_dir: Path,
-    *,
-    episodes: int,
-    rate_hz: float,
-    seed: int,
-    variant: str | None = None,
-    task_params: dict[str, Any] | None = None,
-    device_preview: Path | None = None,
-    progress: Progress | None = None,
-) -> dict[str, Any]:
-    check_options(user, episodes, variant)
+def run_episodes(
+    user: User, env: SimUserEnv, *, episodes: int, seed: int, progress: Progress | None, plots_dir: Path
+) -> TaskResults:
     per_frequency = math.ceil(episodes / len(F_MAX_HZ))
     total = per_frequency * len(F_MAX_HZ)
-    env = user_env(user, rate_hz, **(task_params or {}))
     task = env.task
     assert isinstance(task, TrackingTask)
     radius = task.target_radius_m
@@ -103,7 +83,6 @@ def evaluate(
             episode += 1
             if progress is not None:
                 progress(episode, total)
-    env.close()
 
     by_frequency = {}
     for f_max in F_MAX_HZ:
@@ -116,20 +95,15 @@ def evaluate(
         }
     inside_fraction = float(np.mean([row["inside_fraction"] for row in rows]))
     mean_distance = float(np.mean([row["mean_distance_m"] for row in rows]))
-    steps = sum(1 for t in log.steps["time_s"] if t > 0)
-    plot_distance(log, radius, out_dir / "plots")
+    plot_distance(log, radius, plots_dir)
     summary: dict[str, Any] = {
-        **summary_header(user, len(rows), rate_hz, seed),
         "trials": len(rows),
         "success_rate": inside_fraction,
         "inside_fraction": inside_fraction,
         "mean_distance_m": mean_distance,
         "target_radius_m": radius,
         "by_f_max_hz": by_frequency,
-        "effort": {
-            "mean_per_episode": float(np.mean([row["effort"] for row in rows])),
-            "mean_per_step": float(sum(row["effort"] for row in rows) / max(steps, 1)),
-        },
+        "effort": effort_summary(rows, log, "episode"),
         "figures": {
             "Episodes": str(len(rows)),
             "Time inside the target": f"{100 * inside_fraction:.1f} %",
@@ -143,12 +117,8 @@ def evaluate(
             f"{len(rows)} episodes, fingertip inside the target {inside_fraction:.1%} of the time, "
             f"mean distance to its centre {mean_distance:.3f} m"
         ),
-        **summary_footer(user),
     }
-    write_results(
-        out_dir, env=env, columns=TRIAL_COLUMNS, rows=rows, log=log, summary=summary, device_preview=device_preview
-    )
-    return summary
+    return TaskResults(TRIAL_COLUMNS, rows, log, len(rows), summary)
 
 
 def plot_distance(log: StepLog, target_radius_m: float, out_dir: Path, name: str = "tracking_distance") -> list[Path]:

@@ -1,7 +1,6 @@
 import csv
 import json
 import math
-from pathlib import Path
 
 import gymnasium
 import numpy as np
@@ -11,12 +10,12 @@ from gymnasium.utils.env_checker import check_env
 import sim  # noqa: F401  (registers the environments)
 from sim.assets import button_panel
 from sim.body import landmarks
-from sim.config import PerceptionSettings, PPOSettings, RunConfig, TrainingSettings, load_config
+from sim.config import PerceptionSettings
 from sim.env import SimUserEnv
 from sim.evaluation import evaluate
 from sim.evaluations.choice_reaction import TRIAL_COLUMNS
 from sim.tasks.choice_reaction import BUTTON_COLOURS, ChoiceReactionConfig, new_presses
-from sim.training import make_env, train
+from tests.sim.helpers import random_rollout, shipped_observations, tiny_trained_run
 
 DT = 0.05
 
@@ -60,13 +59,10 @@ def test_passes_the_gymnasium_env_checker(vision):
 def test_same_seed_same_episode():
     def rollout(seed):
         env = SimUserEnv(task="choice_reaction", vision=False, target=True)
-        obs, _ = env.reset(seed=seed)
-        rng = np.random.default_rng(0)
+        observations = random_rollout(env, seed, 15)
+        out = [next(observations)["proprioception"]]
         stimuli = [env.task.stimulus]
-        out = [obs["proprioception"]]
-        for _ in range(15):
-            obs, *_ = env.step(rng.uniform(-1, 1, 26).astype(np.float32))
-            out.append(obs["proprioception"])
+        out += [obs["proprioception"] for obs in observations]
         for _ in range(9):
             answer(env)
             stimuli.append(env.task.stimulus)
@@ -185,16 +181,9 @@ def test_config_rejects_nonsense():
 
 @pytest.fixture(scope="module")
 def briefly_trained(tmp_path_factory):
-    run = tmp_path_factory.mktemp("choice_reaction_run")
-    config = RunConfig(
-        task="choice_reaction",
-        task_params={"stimuli_per_episode": 2, "trial_timeout_s": 0.5},
-        perception=PerceptionSettings(target=True, target_relative_to="fingertip", tactile=True),
-        ppo=PPOSettings(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(32, 32), vector_features=32),
-        training=TrainingSettings(total_steps=128, seed=0, checkpoint_every_steps=128),
-    )
-    train(config, run)
-    return run
+    perception = PerceptionSettings(target=True, target_relative_to="fingertip", tactile=True)
+    task_params = {"stimuli_per_episode": 2, "trial_timeout_s": 0.5}
+    return tiny_trained_run(tmp_path_factory, "choice_reaction", task_params, perception)
 
 
 @pytest.mark.slow
@@ -228,7 +217,4 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
     ("choice_reaction_target", {"proprioception", "target", "tactile", "stateful"}),
 ])  # fmt: skip
 def test_shipped_configs_give_the_documented_observations(name, entries):
-    config = load_config(Path(__file__).parents[2] / "configs" / f"{name}.toml")
-    env = make_env(config)
-    assert config.task == "choice_reaction" and set(env.observation_space.spaces) == entries
-    env.close()
+    assert shipped_observations(name) == ("choice_reaction", entries)

@@ -5,21 +5,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim.config import ConfigError, PPOSettings, RunConfig, TrainingSettings
+from sim.config import ConfigError, PerceptionSettings
 from sim.evaluation import TRIAL_COLUMNS, evaluate, learning_curve
-from sim.training import train
+from tests.sim.helpers import tiny_trained_run
 
 
 @pytest.fixture(scope="module")
 def briefly_trained(tmp_path_factory):
-    run = tmp_path_factory.mktemp("run")
-    config = RunConfig(
-        task_params={"targets_per_episode": 3},
-        ppo=PPOSettings(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(32, 32), vector_features=32),
-        training=TrainingSettings(total_steps=128, seed=0, checkpoint_every_steps=128),
-    )
-    train(config, run)
-    return run
+    return tiny_trained_run(tmp_path_factory, "pointing", {"targets_per_episode": 3}, PerceptionSettings())
 
 
 def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):

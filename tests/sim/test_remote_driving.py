@@ -1,7 +1,6 @@
 import csv
 import json
 import math
-from pathlib import Path
 
 import gymnasium
 import mujoco
@@ -12,12 +11,12 @@ from gymnasium.utils.env_checker import check_env
 import sim  # noqa: F401  (registers the environments)
 from sim.assets import gamepad
 from sim.body import landmarks
-from sim.config import PerceptionSettings, PPOSettings, RunConfig, TrainingSettings, load_config
+from sim.config import PerceptionSettings
 from sim.env import SimUserEnv
 from sim.evaluation import evaluate
 from sim.evaluations.remote_driving import STEP_EXTRAS, TRIAL_COLUMNS
 from sim.tasks.remote_driving import RemoteDrivingConfig, car_acceleration, distance_reward
-from sim.training import make_env, train
+from tests.sim.helpers import random_rollout, shipped_observations, tiny_trained_run
 
 DT = 0.05
 
@@ -62,13 +61,8 @@ def test_passes_the_gymnasium_env_checker(vision):
 def test_same_seed_same_episode():
     def rollout(seed):
         env = SimUserEnv(task="remote_driving", vision=False, target=True)
-        obs, _ = env.reset(seed=seed)
-        rng = np.random.default_rng(0)
-        out = [obs["target"]]
-        for _ in range(15):
-            obs, *_ = env.step(rng.uniform(-1, 1, 26).astype(np.float32))
-            out.append(np.r_[obs["target"], obs["proprioception"]])
-        return out
+        first, *rest = random_rollout(env, seed, 15)
+        return [first["target"], *(np.r_[obs["target"], obs["proprioception"]] for obs in rest)]
 
     first, second = rollout(4), rollout(4)
     for a, b in zip(first, second, strict=True):
@@ -172,16 +166,8 @@ def test_config_rejects_nonsense():
 
 @pytest.fixture(scope="module")
 def briefly_trained(tmp_path_factory):
-    run = tmp_path_factory.mktemp("remote_driving_run")
-    config = RunConfig(
-        task="remote_driving",
-        task_params={"episode_s": 1.0},
-        perception=PerceptionSettings(target=True, target_relative_to="fingertip", tactile=True),
-        ppo=PPOSettings(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(32, 32), vector_features=32),
-        training=TrainingSettings(total_steps=128, seed=0, checkpoint_every_steps=128),
-    )
-    train(config, run)
-    return run
+    perception = PerceptionSettings(target=True, target_relative_to="fingertip", tactile=True)
+    return tiny_trained_run(tmp_path_factory, "remote_driving", {"episode_s": 1.0}, perception)
 
 
 @pytest.mark.slow
@@ -219,7 +205,4 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
     ("remote_driving_target", {"proprioception", "target", "tactile"}),
 ])  # fmt: skip
 def test_shipped_configs_give_the_documented_observations(name, entries):
-    config = load_config(Path(__file__).parents[2] / "configs" / f"{name}.toml")
-    env = make_env(config)
-    assert config.task == "remote_driving" and set(env.observation_space.spaces) == entries
-    env.close()
+    assert shipped_observations(name) == ("remote_driving", entries)

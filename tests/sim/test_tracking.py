@@ -1,7 +1,6 @@
 import csv
 import json
 import math
-from pathlib import Path
 
 import gymnasium
 import mujoco
@@ -11,14 +10,14 @@ from gymnasium.utils.env_checker import check_env
 
 import sim  # noqa: F401  (registers the environments)
 from sim.body import landmarks
-from sim.config import PerceptionSettings, PPOSettings, RunConfig, TrainingSettings, load_config
+from sim.config import PerceptionSettings, load_config
 from sim.env import SimUserEnv
 from sim.evaluation import evaluate
 from sim.evaluations.tracking import F_MAX_HZ, TRIAL_COLUMNS
 from sim.tasks.tracking import SineMixture, TrackingConfig
-from sim.training import Curriculum, train
+from sim.training import Curriculum
+from tests.sim.helpers import CONFIGS, random_rollout, tiny_trained_run
 
-CONFIGS = Path(__file__).parents[2] / "configs"
 DT = 0.05
 
 
@@ -50,13 +49,7 @@ def test_passes_the_gymnasium_env_checker(vision):
 def test_same_seed_same_episode():
     def rollout(seed):
         env = SimUserEnv(task="tracking", vision=False, target=True)
-        obs, _ = env.reset(seed=seed)
-        rng = np.random.default_rng(0)
-        out = [obs["target"]]
-        for _ in range(20):
-            obs, *_ = env.step(rng.uniform(-1, 1, 26).astype(np.float32))
-            out.append(obs["target"])
-        return np.array(out)
+        return np.array([obs["target"] for obs in random_rollout(env, seed, 20)])
 
     np.testing.assert_array_equal(rollout(4), rollout(4))
     assert not np.array_equal(rollout(4), rollout(5))
@@ -138,16 +131,8 @@ def test_config_rejects_nonsense():
 
 @pytest.fixture(scope="module")
 def briefly_trained(tmp_path_factory):
-    run = tmp_path_factory.mktemp("tracking_run")
-    config = RunConfig(
-        task="tracking",
-        task_params={"episode_s": 1.0},
-        perception=PerceptionSettings(target=True, target_relative_to="fingertip"),
-        ppo=PPOSettings(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(32, 32), vector_features=32),
-        training=TrainingSettings(total_steps=128, seed=0, checkpoint_every_steps=128),
-    )
-    train(config, run)
-    return run
+    perception = PerceptionSettings(target=True, target_relative_to="fingertip")
+    return tiny_trained_run(tmp_path_factory, "tracking", {"episode_s": 1.0}, perception)
 
 
 @pytest.mark.slow
