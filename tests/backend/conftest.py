@@ -17,6 +17,10 @@ import httpx
 import psycopg
 import pytest
 from psycopg import sql
+from sqlalchemy.orm import Session
+
+from backend.db import create_db_engine, create_session_factory, upgrade_database
+from backend.settings import Settings
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 POSTGRES_HOST, POSTGRES_PORT, POSTGRES_DATABASE = "127.0.0.1", 5432, "test"
@@ -206,3 +210,19 @@ def running_server(env: dict[str, str], log_path: Path) -> Iterator[Server]:
         except subprocess.TimeoutExpired:
             process.kill()
             process.wait()
+
+
+@pytest.fixture
+def settings(database_url: str | None, tmp_path: Path) -> Settings:
+    """Settings for a data dir of this test and the session's database (SQLite, then PostgreSQL)."""
+    return Settings(simuser_data_dir=tmp_path / "data", database_url=database_url or "")
+
+
+@pytest.fixture
+def session(settings: Settings) -> Iterator[Session]:
+    """A database session on the migrated database of ``settings``."""
+    upgrade_database(settings)
+    engine = create_db_engine(settings)
+    with create_session_factory(engine)() as session:
+        yield session
+    engine.dispose()

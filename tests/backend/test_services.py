@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from pathlib import Path
-
 import pytest
 from alembic import command
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from backend.db import alembic_config, create_db_engine, create_session_factory, upgrade_database
+from backend.db import alembic_config, upgrade_database
 from backend.services.devices import (
     DeviceCheckFailed,
     DeviceRejected,
@@ -25,20 +22,6 @@ from backend.storage import ArtifactStore
 from tests.backend.conftest import BUTTON_XML, UNCOMPILABLE_XML
 
 CHECK_TIMEOUT_S = 120.0
-
-
-@pytest.fixture
-def settings(database_url: str | None, tmp_path: Path) -> Settings:
-    return Settings(simuser_data_dir=tmp_path / "data", database_url=database_url or "")
-
-
-@pytest.fixture
-def session(settings: Settings) -> Iterator[Session]:
-    upgrade_database(settings)
-    engine = create_db_engine(settings)
-    with create_session_factory(engine)() as session:
-        yield session
-    engine.dispose()
 
 
 def test_migrations_match_the_models(settings: Settings) -> None:

@@ -3,31 +3,17 @@
 from __future__ import annotations
 
 import uuid
-from collections.abc import Iterator
 from datetime import timedelta
 from pathlib import Path
 
-import pytest
 from sqlalchemy.orm import Session
 
-from backend.db import create_db_engine, create_session_factory, upgrade_database
 from backend.models import Job, JobKind, JobStatus, utc_now
 from backend.services.trained_users import shipped_users, shipped_users_dir, trained_users
 from backend.services.users import create_user
-from backend.settings import Settings
 from tests.backend.conftest import REPO_ROOT, Server
 
 SHIPPED_DIR = REPO_ROOT / "sim" / "users"
-
-
-@pytest.fixture
-def session(database_url: str | None, tmp_path: Path) -> Iterator[Session]:
-    settings = Settings(simuser_data_dir=tmp_path / "data", database_url=database_url or "")
-    upgrade_database(settings)
-    engine = create_db_engine(settings)
-    with create_session_factory(engine)() as session:
-        yield session
-    engine.dispose()
 
 
 def test_me_names_the_tokens_user(server: Server, alice: str) -> None:

@@ -27,9 +27,12 @@ from tests.backend.conftest import (
     free_port,
     running_server,
     server_env,
+    session,
+    settings,
 )
 
-__all__ = ["database_url"]  # a fixture: SQLite, then a PostgreSQL database of this test session
+#: Fixtures: SQLite, then a PostgreSQL database of this test session; settings and a session on it.
+__all__ = ["database_url", "session", "settings"]
 
 REDIS_HOST, REDIS_PORT = "127.0.0.1", 6379
 #: Short, so that a killed worker's job is requeued within seconds.

@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import uuid
-from collections.abc import Iterator
 from datetime import timedelta
 from pathlib import Path
 
 import pytest
 from sqlalchemy.orm import Session
 
-from backend.db import create_db_engine, create_session_factory, upgrade_database
 from backend.models import Job, JobKind, JobStatus, utc_now
 from backend.schemas import EvaluateTaskIn, JobOut
 from backend.services.jobs import QueueUnavailable, cancel_job, submit_evaluate_job
@@ -28,23 +26,9 @@ from worker.jobs import (
 )
 
 
-@pytest.fixture
-def settings(database_url: str | None, tmp_path: Path) -> Settings:
-    return Settings(simuser_data_dir=tmp_path / "data", database_url=database_url or "")
-
-
 def new_user_id(session: Session) -> int:
     # The PostgreSQL database is shared by the whole test session.
     return create_user(session, f"user-{uuid.uuid4().hex[:12]}").user.id
-
-
-@pytest.fixture
-def session(settings: Settings) -> Iterator[Session]:
-    upgrade_database(settings)
-    engine = create_db_engine(settings)
-    with create_session_factory(engine)() as session:
-        yield session
-    engine.dispose()
 
 
 @pytest.fixture
