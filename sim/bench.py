@@ -7,10 +7,15 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -160,3 +165,73 @@ def run(config: BenchConfig = BenchConfig()) -> None:
     )
     vec.close()
     env.close()
+
+
+# -- training throughput ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class Arrangement:
+    name: str
+    trainings: int
+    threads: int | None
+    """``--threads`` of each training; None: the default, every core."""
+
+
+TRAINING_ARRANGEMENTS = (
+    Arrangement("one training, every core", 1, None),
+    Arrangement("two trainings, every core each", 2, None),
+    Arrangement("two trainings, one thread each", 2, 1),
+)
+
+
+def _steady_rate(metrics: Path) -> tuple[float, int]:
+    """Env steps/s between the first and the last logged rollout (start-up left out), and the
+    rollouts this spans."""
+    records = [json.loads(line) for line in metrics.read_text().splitlines() if line.strip()]
+    if len(records) < 3:
+        raise ValueError(
+            f"{metrics.parent.name}: fewer than 3 rollouts logged in the time given; measure for longer (--seconds)"
+        )
+    first, last = records[0], records[-1]
+    return (last["step"] - first["step"]) / (last["time_s"] - first["time_s"]), len(records) - 1
+
+
+def run_training(config_path: Path, seconds: float) -> None:
+    """Training throughput (env steps/s including PPO updates) of ``config_path`` for
+    ``seconds`` in each :data:`TRAINING_ARRANGEMENTS`, one after the other in this run; the
+    ratio compares each arrangement's total with one training alone."""
+    cores = len(os.sched_getaffinity(0))
+    alone = None
+    with tempfile.TemporaryDirectory(prefix="simuser-bench-") as scratch:
+        for index, arrangement in enumerate(TRAINING_ARRANGEMENTS):
+            runs = [Path(scratch) / f"{index}-{n}" for n in range(arrangement.trainings)]
+            threads = [] if arrangement.threads is None else ["--threads", str(arrangement.threads)]
+            processes = [
+                subprocess.Popen(
+                    [sys.executable, "-m", "simuser", "train", str(config_path), "--out", str(run), *threads],
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.PIPE,
+                    text=True,
+                )
+                for run in runs
+            ]
+            time.sleep(seconds)
+            for process in processes:
+                process.send_signal(signal.SIGTERM)
+            for process in processes:
+                _, errors = process.communicate(timeout=120)
+                if process.returncode != 0:
+                    raise RuntimeError(f"training failed: {errors.strip().splitlines()[-1:]}")
+            rates = [_steady_rate(run / "metrics.jsonl") for run in runs]
+            total = sum(rate for rate, _ in rates)
+            alone = alone or total
+            _emit(
+                "training_env_steps_per_s",
+                total,
+                "steps/s",
+                arrangement=arrangement.name,
+                config=config_path.name,
+                cores=cores,
+                per_training=[round(rate, 1) for rate, _ in rates],
+                rollouts=[count for _, count in rates],
+                ratio_to_one_training=round(total / alone, 3),
+            )

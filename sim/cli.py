@@ -41,7 +41,7 @@ def _train(args: argparse.Namespace) -> None:
     stop = threading.Event()
     for signum in (signal.SIGTERM, signal.SIGINT):
         signal.signal(signum, lambda *_: stop.set())
-    result = train(config, Path(args.out), resume=args.resume, hooks=[_progress_bar], stop=stop)
+    result = train(config, Path(args.out), resume=args.resume, hooks=[_progress_bar], stop=stop, threads=args.threads)
     print(file=sys.stderr)
     if result.stopped:
         print(f"stopped at step {result.steps_done:,}; continue with --resume")
@@ -95,9 +95,15 @@ def _curve(args: argparse.Namespace) -> None:
 
 
 def _bench(args: argparse.Namespace) -> None:
-    from sim.bench import BenchConfig, run
+    from sim.bench import BenchConfig, run, run_training
 
-    run(BenchConfig(seconds=args.seconds, vec_envs=args.envs))
+    if args.training:
+        from sim.config import load_config
+
+        load_config(Path(args.training))  # a config error is reported before anything starts
+        run_training(Path(args.training), args.seconds)
+    else:
+        run(BenchConfig(seconds=args.seconds, vec_envs=args.envs))
 
 
 def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = None) -> int:
@@ -110,12 +116,17 @@ def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = 
     bench = commands.add_parser("bench", help="measure simulation, rendering and env throughput (JSON lines)")
     bench.add_argument("--seconds", type=float, default=3.0, help="measuring time per figure (default 3)")
     bench.add_argument("--envs", type=int, default=16, help="simulations in the vectorised env (default 16)")
+    bench.add_argument("--training", metavar="CONFIG",
+                       help="instead: training steps/s of CONFIG alone and two at once (use --seconds 60)")  # fmt: skip
     bench.set_defaults(run=_bench)
 
     train = commands.add_parser("train", help="train a simulated user with PPO from a TOML config")
     train.add_argument("config", help="run config (TOML); see configs/")
     train.add_argument("--out", required=True, help="run folder for config, checkpoints, metrics and policy")
     train.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    train.add_argument("--threads", type=int, default=None,
+                       help="CPU threads for physics and PPO (default: every core this process may use); "
+                            "give trainings that share a machine a share of its cores each")  # fmt: skip
     train.set_defaults(run=_train)
 
     evaluate = commands.add_parser("evaluate", help="evaluate a trained user; writes trials, trajectories, summary")

@@ -80,7 +80,15 @@ class TrainingSettings:
     """A run folder or shipped user (e.g. ``"pointing"``) whose policy weights and observation
     normalisation start this run instead of random ones: fine-tuning with new hyperparameters or
     task parameters, or reusing a trained controller for a related task (paper §5.2). Its
-    observation and action spaces must match this run's."""
+    observation and action spaces must match this run's, unless ``init_partial``."""
+    init_partial: bool = False
+    """With ``init_from``: reuse a user trained on another task, which may observe less or other
+    things than this run (e.g. the tracking user's reaching as the start of choice reaction).
+    Its policy weights and observation statistics carry over for what both observe (an
+    observation of the same name and size; of the target observation, whose details differ
+    between tasks, its position and radius); everything else this run observes starts with zero weight,
+    so the run starts out acting as the source user does. The value function and the return
+    statistics start fresh: the rewards differ."""
 
 
 @dataclass(frozen=True)
@@ -119,6 +127,8 @@ class RunConfig:
             self.task_config({**self.task_params, **point.task_params})
         if self.ppo.batch_size > self.ppo.n_envs * self.ppo.n_steps:
             raise ConfigError("ppo.batch_size must not exceed ppo.n_envs * ppo.n_steps")
+        if self.training.init_partial and not self.training.init_from:
+            raise ConfigError("training.init_partial needs training.init_from (the user to start from)")
 
     def task_config(self, params: dict[str, Any] | None = None) -> Any:
         """The task's config dataclass with ``params`` (default: ``task_params``) applied."""

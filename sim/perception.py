@@ -213,6 +213,8 @@ class TargetPerception:
     """
 
     key = "target"
+    #: The leading values that mean the same for every task: the position and the radius.
+    common_size = 4
 
     def __init__(self, model: mujoco.MjModel, task: object, relative_to: TargetFrame, prefix: str):
         if not hasattr(task, "target_position") or not hasattr(task, "target_radius_m"):

@@ -42,6 +42,7 @@ from torch import nn
 from sim.config import ConfigError, RunConfig, dump_config
 from sim.env import SimUserEnv
 from sim.files import write_atomic
+from sim.perception import TargetPerception
 from sim.vec_env import BatchVecEnv
 
 CHECKPOINTS = "checkpoints"
@@ -67,9 +68,12 @@ def make_env(config: RunConfig, action_rate_hz: float | None = None, task_params
     )
 
 
-def make_vec_env(config: RunConfig, n_envs: int | None = None) -> BatchVecEnv:
+def make_vec_env(config: RunConfig, n_envs: int | None = None, threads: int = 0) -> BatchVecEnv:
+    """The run's vectorised env, its physics on ``threads`` threads (0: all CPUs)."""
     params = {**config.task_params, **Curriculum(config.curriculum).params_at(0)}
-    vec = BatchVecEnv([lambda: make_env(config, task_params=params) for _ in range(n_envs or config.ppo.n_envs)])
+    vec = BatchVecEnv(
+        [lambda: make_env(config, task_params=params) for _ in range(n_envs or config.ppo.n_envs)], nthread=threads
+    )
     vec.seed(config.training.seed)
     return vec
 
@@ -314,11 +318,19 @@ def _wrap(vec: VecEnv, config: RunConfig) -> VecNormalize:
     )
 
 
-def _initialise_from(model: PPO, env: VecNormalize, source: str) -> None:
+#: An observation whose running variance in the source user stayed below this was constant there
+#: (e.g. the tracking target's radius): the source's weights on it never mattered.
+CONSTANT_VARIANCE = 1e-6
+
+
+def _initialise_from(model: PPO, env: VecNormalize, source: str, partial: bool = False) -> None:
     """Copy a trained user's policy weights and observation statistics into a fresh model."""
     from sim.evaluation import load_user  # evaluation imports this module
 
     user = load_user(source)
+    if partial:
+        _transfer(model, env, user, source)
+        return
     for name in ("observation_space", "action_space"):
         theirs, ours = getattr(user.policy, name), getattr(model, name)
         if theirs != ours:
@@ -340,6 +352,67 @@ def _initialise_from(model: PPO, env: VecNormalize, source: str) -> None:
         env.ret_rms = copy.deepcopy(user.normalization.ret_rms)
 
 
+def _vector_layout(space: spaces.Dict) -> dict[str, slice]:
+    """Where each vector observation sits in the input of :class:`SimUserExtractor`'s encoder."""
+    layout, start = {}, 0
+    for key, sub in space.spaces.items():
+        if key != "vision":
+            size = int(np.prod(sub.shape or ()))
+            layout[key] = slice(start, start + size)
+            start += size
+    return layout
+
+
+def _transfer(model: PPO, env: VecNormalize, user: Any, source: str) -> None:
+    """``init_partial``: start from the policy of a user trained on another task (see
+    :attr:`sim.config.TrainingSettings.init_partial`)."""
+    theirs_space, ours_space = user.policy.observation_space, model.observation_space
+    assert isinstance(theirs_space, spaces.Dict) and isinstance(ours_space, spaces.Dict)
+    if user.policy.action_space != model.action_space:
+        raise ConfigError(f"training.init_from = {source!r}: it drives other actions ({user.policy.action_space})")
+    if "vision" in theirs_space.spaces or "vision" in ours_space.spaces:
+        raise ConfigError("training.init_partial reuses vector observations only; use it without vision")
+    theirs, ours = user.policy.policy.state_dict(), model.policy.state_dict()
+    encoder = "features_extractor.vector.0.weight"
+    # The encoder's weights are mapped below; pi_ and vf_features_extractor are the same module.
+    reused = [
+        key for key in ours
+        if key != encoder and not key.startswith(("mlp_extractor.value_net", "value_net", "pi_", "vf_"))
+    ]  # fmt: skip
+    for key in reused:
+        if key not in theirs or theirs[key].shape != ours[key].shape:
+            raise ConfigError(
+                f"training.init_from = {source!r}: its network does not match this run's ppo settings "
+                f"(net_arch, vector_features): {key} is {tuple(theirs.get(key, torch.empty(0)).shape)}, "
+                f"here {tuple(ours[key].shape)}"
+            )
+    state = {key: theirs[key].clone() for key in reused}
+    weight = torch.zeros_like(ours[encoder])
+    stats = user.normalization.obs_rms if user.normalization is not None else None
+    fresh_stats = copy.deepcopy(env.obs_rms) if env.norm_obs else None
+    theirs_layout, ours_layout = _vector_layout(theirs_space), _vector_layout(ours_space)
+    for key, ours_slice in ours_layout.items():
+        if key not in theirs_layout:
+            continue
+        theirs_slice = theirs_layout[key]
+        size, their_size = ours_slice.stop - ours_slice.start, theirs_slice.stop - theirs_slice.start
+        # The same observation of another size: only the target's leading values mean the same.
+        shared = size if size == their_size else TargetPerception.common_size if key == TargetPerception.key else 0
+        for i in range(shared):
+            variance = float(stats[key].var[i]) if stats is not None else 1.0
+            if variance < CONSTANT_VARIANCE:
+                continue
+            weight[:, ours_slice.start + i] = theirs[encoder][:, theirs_slice.start + i]
+            if fresh_stats is not None and stats is not None:
+                fresh_stats[key].mean[i] = stats[key].mean[i]
+                fresh_stats[key].var[i] = stats[key].var[i]
+                fresh_stats[key].count = stats[key].count
+    state[encoder] = weight
+    model.policy.load_state_dict(state, strict=False)
+    if fresh_stats is not None:
+        env.obs_rms = fresh_stats
+
+
 @dataclass(frozen=True)
 class TrainResult:
     steps_done: int
@@ -356,8 +429,16 @@ def train(
     resume: bool = False,
     hooks: list[ProgressHook] | None = None,
     stop: threading.Event | None = None,
+    threads: int | None = None,
 ) -> TrainResult:
-    """Train (or, with ``resume``, continue from the last checkpoint) until ``total_steps``."""
+    """Train (or, with ``resume``, continue from the last checkpoint) until ``total_steps``.
+
+    ``threads`` bounds the CPU threads of the physics and of PyTorch (default: the cores this
+    process may run on). Trainings that share a machine should split its cores: two trainings
+    that each use every core are several times slower together than one alone (see the README).
+    """
+    if threads is not None and threads < 1:
+        raise ConfigError(f"threads must be at least 1, got {threads}")
     if config.training.tensorboard and importlib.util.find_spec("tensorboard") is None:
         raise ConfigError("training.tensorboard = true needs the tensorboard package: pip install tensorboard")
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -375,8 +456,9 @@ def train(
     run_info = {"seed": config.training.seed, "versions": library_versions(), "started": time.time()}
     (run_dir / "run.json").write_text(json.dumps(run_info, indent=2) + "\n")
 
-    torch.set_num_threads(max(1, len(os.sched_getaffinity(0))))
-    vec = make_vec_env(config)
+    threads = threads or max(1, len(os.sched_getaffinity(0)))
+    torch.set_num_threads(threads)
+    vec = make_vec_env(config, threads=threads)
     if checkpoint is not None:
         step, path = checkpoint
         normalization_path = path.with_name(f"vecnormalize_{step}.pkl")
@@ -390,7 +472,7 @@ def train(
         env = _wrap(vec, config)
         model = make_model(config, env, run_dir)
         if config.training.init_from:
-            _initialise_from(model, env, config.training.init_from)
+            _initialise_from(model, env, config.training.init_from, config.training.init_partial)
     callback = TrainingCallback(config, run_dir, list(hooks or []), stop)
     start = time.perf_counter()
     remaining = config.training.total_steps - model.num_timesteps

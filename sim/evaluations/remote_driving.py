@@ -3,7 +3,8 @@
 Files, besides those every evaluation writes (:mod:`sim.evaluations.common`):
 
 - ``trials.csv``: one row per episode: ``episode, car_start_m, box_m`` (positions along the track,
-  the user's right positive), ``first_touch_s`` (the fingertip first touched the stick; empty if
+  the user's right positive), ``started_in_box`` (0/1: the car starts inside the box, so a user
+  that never touches the stick ends parked), ``first_touch_s`` (the fingertip first touched the stick; empty if
   never), ``time_to_park_s`` (the car first stood parked in the box; empty if never),
   ``parked_at_end`` (0/1), ``parked_fraction`` (of the episode's steps), ``final_car_box_distance_m``
   and ``effort``;
@@ -11,8 +12,9 @@ Files, besides those every evaluation writes (:mod:`sim.evaluations.common`):
   and half length; ``trial`` is 0) and per step ``knob_m``, ``stick_tilt_rad``, ``car_position_m``,
   ``car_velocity_m_per_s``, ``box_position_m``, ``fingertip_stick_distance_m``,
   ``car_box_distance_m`` and ``parked`` (0/1);
-- ``summary.json``: the fraction of episodes that end parked (``success_rate``), time to first touch
-  and to park, the parked fraction of time;
+- ``summary.json``: the fraction of episodes that end parked (``success_rate``), the same over the
+  episodes whose car starts outside the box (``parked_at_end_rate_started_outside``: what the
+  user drove), time to first touch and to park, the parked fraction of time;
 - ``plots/remote_driving_distances``: fingertip-to-knob and car-to-box distance against time, mean
   and range over the episodes, the box's half length dashed (Fig. 8).
 """
@@ -37,8 +39,8 @@ if TYPE_CHECKING:
     from sim.evaluation import User
 
 TRIAL_COLUMNS = (
-    "episode", "car_start_m", "box_m", "first_touch_s", "time_to_park_s", "parked_at_end", "parked_fraction",
-    "final_car_box_distance_m", "effort",
+    "episode", "car_start_m", "box_m", "started_in_box", "first_touch_s", "time_to_park_s", "parked_at_end",
+    "parked_fraction", "final_car_box_distance_m", "effort",
 )  # fmt: skip
 STEP_EXTRAS = (
     "knob_m", "stick_tilt_rad", "car_position_m", "car_velocity_m_per_s", "box_position_m",
@@ -90,6 +92,7 @@ def run_episodes(
             )
         rows.append({
             "episode": episode, "car_start_m": car_start, "box_m": box,
+            "started_in_box": int(abs(car_start - box) <= half_box),
             "first_touch_s": "" if first_touch is None else first_touch,
             "time_to_park_s": "" if first_parked is None else first_parked,
             "parked_at_end": int(parked), "parked_fraction": parked_steps / max(steps, 1),
@@ -102,6 +105,10 @@ def run_episodes(
     park_times = [row["time_to_park_s"] for row in rows if row["time_to_park_s"] != ""]
     touch_times = [row["first_touch_s"] for row in rows if row["first_touch_s"] != ""]
     parked_fraction = float(np.mean([row["parked_fraction"] for row in rows]))
+    outside = [row for row in rows if not row["started_in_box"]]
+    park_times_outside = [row["time_to_park_s"] for row in outside if row["time_to_park_s"] != ""]
+    driven = mean_or_none([row["parked_at_end"] for row in outside])
+    mean_park_outside = mean_or_none(park_times_outside)
     plot_distances(log, half_box, plots_dir)
     mean_park = mean_or_none(park_times)
     summary: dict[str, Any] = {
@@ -110,6 +117,9 @@ def run_episodes(
         "parked_at_end_rate": parked_at_end,
         "episodes_parked_at_some_point": len(park_times),
         "mean_time_to_park_s": mean_park,
+        "episodes_started_outside": len(outside),
+        "parked_at_end_rate_started_outside": driven,
+        "mean_time_to_park_started_outside_s": mean_park_outside,
         "episodes_touching_the_stick": len(touch_times),
         "mean_time_to_touch_s": mean_or_none(touch_times),
         "parked_fraction": parked_fraction,
@@ -119,6 +129,12 @@ def run_episodes(
             "Episodes": str(episodes),
             "Parked at the end": f"{100 * parked_at_end:.1f} %",
             "Mean time to park": "—" if mean_park is None else f"{mean_park:.2f} s ({len(park_times)} episodes)",
+            "Parked at the end, car started outside the box": (
+                "—" if driven is None else f"{100 * driven:.1f} % of {len(outside)} episodes"
+            ),
+            "Mean time to park, car started outside the box": (
+                "—" if mean_park_outside is None else f"{mean_park_outside:.2f} s ({len(park_times_outside)} episodes)"
+            ),
             "Time parked": f"{100 * parked_fraction:.1f} %",
             "Episodes touching the stick": str(len(touch_times)),
         },

@@ -80,6 +80,10 @@ class RemoteDrivingConfig:
     stick_bonus: float = 0.8
     parked_bonus: float = 8.0
     episode_s: float = 10.0
+    car_min_start_distance_m: float = 0.0
+    """The car starts at least this far from the box's centre (the paper: 0, anywhere). Above half
+    the box's length the car never starts parked, which a training curriculum uses at first:
+    otherwise a user learns early on that touching the stick loses the bonus it was given."""
 
     def __post_init__(self) -> None:
         if self.target_length_m <= 0 or self.target_length_m >= self.track_length_m:
@@ -93,6 +97,9 @@ class RemoteDrivingConfig:
                 raise ValueError(f"{name} must be positive")
         if self.drag_per_s < 0 or self.parked_speed_m_per_s < 0:
             raise ValueError("drag_per_s and parked_speed_m_per_s must be >= 0")
+        travel = car_track.car_travel_m(self.track_length_m)
+        if not 0 <= self.car_min_start_distance_m < travel:
+            raise ValueError(f"car_min_start_distance_m must lie in [0, {travel:.3f}) (the car's travel either way)")
 
 
 def distance_reward(distance_m: float, distance_scale: float) -> float:
@@ -104,6 +111,16 @@ def car_acceleration(tilt_rad: float, config: RemoteDrivingConfig) -> float:
     """The acceleration the stick commands (m/s², the user's right positive)."""
     tilt = min(max(tilt_rad / config.stick_max_tilt_rad, -1.0), 1.0)
     return config.max_acceleration_m_per_s2 * tilt
+
+
+def car_start(box_m: float, config: RemoteDrivingConfig, rng: np.random.Generator) -> float:
+    """A car position drawn uniformly from the track's points at least
+    ``car_min_start_distance_m`` from the box's centre ``box_m``."""
+    travel, gap = car_track.car_travel_m(config.track_length_m), config.car_min_start_distance_m
+    left = max(0.0, (box_m - gap) + travel)  # length of [-travel, box - gap]
+    right = max(0.0, travel - (box_m + gap))  # length of [box + gap, travel]
+    u = float(rng.uniform(0.0, left + right))
+    return -travel + u if u < left else box_m + gap + (u - left)
 
 
 class RemoteDrivingTask:
@@ -172,10 +189,9 @@ class RemoteDrivingTask:
     # -- episode ------------------------------------------------------------------------------
     def reset(self, model: mujoco.MjModel, state: SimState, rng: np.random.Generator) -> None:
         c, ids = self.config, self._ids
-        travel = car_track.car_travel_m(c.track_length_m)
-        self.car_position_m = float(rng.uniform(-travel, travel))
         box_travel = (c.track_length_m - c.target_length_m) / 2
         self.box_position_m = float(rng.uniform(-box_travel, box_travel))
+        self.car_position_m = car_start(self.box_position_m, c, rng)
         state.qpos[ids["car_qpos"]] = self.car_position_m
         state.qpos[ids["stick_qpos"]] = 0.0
         state.ctrl[ids["car_motor"]] = 0.0

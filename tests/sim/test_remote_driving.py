@@ -15,7 +15,7 @@ from sim.config import PerceptionSettings
 from sim.env import SimUserEnv
 from sim.evaluation import evaluate
 from sim.evaluations.remote_driving import STEP_EXTRAS, TRIAL_COLUMNS
-from sim.tasks.remote_driving import RemoteDrivingConfig, car_acceleration, distance_reward
+from sim.tasks.remote_driving import RemoteDrivingConfig, car_acceleration, car_start, distance_reward
 from tests.sim.helpers import random_rollout, shipped_observations, tiny_trained_run
 
 DT = 0.05
@@ -81,6 +81,30 @@ def test_car_and_box_start_on_the_track():
         env.physics.forward()
         box = env.data.mocap_pos[task._ids["box_mocap"]]
         np.testing.assert_allclose(box, task.track_point(task.box_position_m))
+
+
+def test_car_starts_at_least_the_minimum_distance_from_the_box_uniformly():
+    rng = np.random.default_rng(0)
+    box_travel, travel = 0.35, 0.5 - 0.035
+    started_inside = {}
+    for gap in (0.0, 0.2):
+        config = RemoteDrivingConfig(car_min_start_distance_m=gap)
+        starts = [(box, car_start(box, config, rng)) for box in rng.uniform(-box_travel, box_travel, 4000)]
+        offsets = np.array([car - box for box, car in starts])
+        assert all(abs(car) <= travel for _, car in starts)
+        assert np.abs(offsets).min() >= gap
+        # With the box in the middle the car is as likely left of it as right of it.
+        middle = np.array([car for box, car in starts if abs(box) < 0.05])
+        assert abs(np.mean(middle > 0) - 0.5) < 0.1
+        started_inside[gap] = np.mean(np.abs(offsets) <= 0.15)
+    # The paper's starts (gap 0) put the car inside the 0.3 m box about a third of the time.
+    assert 0.25 < started_inside[0.0] < 0.4 and started_inside[0.2] == 0
+    env = still_env(RemoteDrivingConfig(car_min_start_distance_m=0.2))
+    for seed in range(10):
+        env.reset(seed=seed)
+        assert abs(env.task.car_position_m - env.task.box_position_m) >= 0.2
+    with pytest.raises(ValueError, match="car_min_start_distance_m"):
+        RemoteDrivingConfig(car_min_start_distance_m=0.5)
 
 
 def test_car_follows_the_stick_by_second_order_dynamics():
@@ -181,6 +205,8 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
     assert tuple(rows[0]) == TRIAL_COLUMNS and [row["episode"] for row in rows] == ["0", "1"]
     for row in rows:
         assert row["parked_at_end"] in ("0", "1") and 0 <= float(row["parked_fraction"]) <= 1
+        inside = abs(float(row["car_start_m"]) - float(row["box_m"])) <= 0.15  # the default box is 0.3 m long
+        assert row["started_in_box"] == str(int(inside))
     trajectories = np.load(tmp_path / "trajectories.npz")
     steps = len(trajectories["time_s"])
     assert steps == 2 * 21
@@ -197,6 +223,9 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
     saved = json.loads((tmp_path / "summary.json").read_text())
     assert saved["task"] == "remote_driving" and saved["trials"] == 2
     assert saved["success_rate"] == np.mean([int(row["parked_at_end"]) for row in rows])
+    outside = [int(row["parked_at_end"]) for row in rows if row["started_in_box"] == "0"]
+    assert saved["episodes_started_outside"] == len(outside)
+    assert saved["parked_at_end_rate_started_outside"] == (np.mean(outside) if outside else None)
     assert summary["headline"] == saved["headline"]
 
 

@@ -10,7 +10,8 @@ import torch
 from stable_baselines3 import PPO
 
 from sim.config import ConfigError, CurriculumPoint, PerceptionSettings, PPOSettings, RunConfig, TrainingSettings
-from sim.training import Curriculum, latest_checkpoint, train
+from sim.evaluation import load_user
+from sim.training import Curriculum, latest_checkpoint, make_env, train
 
 ROLLOUT = 2 * 64  # n_envs * n_steps below
 
@@ -83,6 +84,20 @@ def test_run_folder_records_config_versions_and_metrics(tmp_path):
     assert metric["steps_per_s"] > 0
 
 
+def test_threads_bound_pytorch_and_are_checked(tmp_path):
+    threads_seen = []
+    before = torch.get_num_threads()
+    try:
+        train(tiny_config(total_steps=ROLLOUT), tmp_path / "one", threads=1,
+              hooks=[lambda progress: threads_seen.append(torch.get_num_threads())])  # fmt: skip
+    finally:
+        torch.set_num_threads(before)
+    assert threads_seen and set(threads_seen) == {1}
+    with pytest.raises(ConfigError, match="threads must be at least 1"):
+        train(tiny_config(total_steps=ROLLOUT), tmp_path / "none", threads=0)
+    assert not (tmp_path / "none").exists()
+
+
 def test_refuses_to_overwrite_a_run_or_resume_with_another_config(tmp_path):
     train(tiny_config(total_steps=ROLLOUT), tmp_path)
     with pytest.raises(ConfigError, match="already holds a run"):
@@ -112,6 +127,59 @@ def test_init_from_starts_a_new_run_with_a_trained_users_weights_and_statistics(
     np.testing.assert_array_equal(
         source_stats.obs_rms["proprioception"].mean, tuned_stats.obs_rms["proprioception"].mean
     )
+
+
+def _tiny(task, perception, **training):
+    base = tiny_config(total_steps=ROLLOUT)
+    return dataclasses.replace(
+        base, task=task, task_params={}, perception=perception, training=dataclasses.replace(base.training, **training)
+    )
+
+
+def test_init_partial_reuses_a_reaching_user_for_another_task(tmp_path):
+    # A tracking user (proprioception, target with velocity) starts a choice-reaction run that also
+    # observes touch and the stimuli left, and whose target observation has no velocity.
+    source, run = tmp_path / "tracking", tmp_path / "choice"
+    train(_tiny("tracking", PerceptionSettings(target=True, target_relative_to="fingertip", stateful=False)), source)
+    perception = PerceptionSettings(target=True, target_relative_to="fingertip", tactile=True, stateful=True)
+    train(_tiny("choice_reaction", perception, total_steps=0, init_from=str(source), init_partial=True), run)
+    theirs, ours = load_user(str(source)), load_user(str(run))
+    assert list(ours.policy.observation_space.spaces) == ["proprioception", "stateful", "tactile", "target"]
+    mine, original = ours.policy.policy.state_dict(), theirs.policy.policy.state_dict()
+    encoder = "features_extractor.vector.0.weight"
+    # Columns: proprioception 0-43, stateful 44, tactile 45, target 46-49 here; 0-43 and 44-50 there.
+    assert torch.equal(mine[encoder][:, :44], original[encoder][:, :44])
+    assert torch.equal(mine[encoder][:, 46:49], original[encoder][:, 44:47])  # the target's position
+    for column in (44, 45, 49):  # stateful, tactile, and the radius, which is constant when tracking
+        assert not mine[encoder][:, column].any(), column
+    reused = ("log_std", "mlp_extractor.policy_net.0.weight", "action_net.weight", "features_extractor.vector.0.bias")
+    for name in reused:
+        assert torch.equal(mine[name], original[name]), name
+    assert not torch.equal(mine["value_net.weight"], original["value_net.weight"])  # other rewards
+    np.testing.assert_array_equal(
+        ours.normalization.obs_rms["target"].mean[:3], theirs.normalization.obs_rms["target"].mean[:3]
+    )
+    assert ours.normalization.obs_rms["tactile"].var[0] == 1.0
+
+    # It acts as the tracking user does: same proprioception and target position, the tracking
+    # user's velocity and radius at their means (no contribution there), anything in the new inputs.
+    env = make_env(theirs.config)
+    obs, _ = env.reset(seed=4)
+    stats = theirs.normalization.obs_rms["target"]
+    obs["target"][3:] = stats.mean[3:]
+    new_obs = {
+        "proprioception": obs["proprioception"], "stateful": np.array([0.3], dtype=np.float32),
+        "tactile": np.array([2.0], dtype=np.float32), "target": np.append(obs["target"][:3], 0.03).astype(np.float32),
+    }  # fmt: skip
+    act_theirs, _ = theirs.policy.predict(theirs.normalization.normalize_obs(obs), deterministic=True)
+    act_ours, _ = ours.policy.predict(ours.normalization.normalize_obs(new_obs), deterministic=True)
+    np.testing.assert_allclose(act_ours, act_theirs, atol=1e-5)
+    env.close()
+
+
+def test_init_partial_needs_init_from():
+    with pytest.raises(ConfigError, match=r"init_partial needs training\.init_from"):
+        _tiny("pointing", PerceptionSettings(), init_partial=True)
 
 
 def test_init_from_refuses_a_user_with_other_spaces_or_another_network(tmp_path):
