@@ -23,6 +23,7 @@ from sqlalchemy.orm import Session
 
 from backend.models import Device, Job, JobKind, JobStatus, utc_now
 from backend.schemas import EvaluateTaskIn, JobState
+from backend.services import trained_users
 from backend.services.devices import CHECKER_ERROR_PREFIX
 from worker.app import enqueue_job
 from worker.files import REPORT_HTML, REPORT_PDF, SUMMARY, TRAJECTORIES, TRIALS, JobFiles
@@ -123,6 +124,20 @@ def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task:
             raise JobRejected(f"no training job {source_id} in your account")
         if source.status != JobStatus.SUCCEEDED:
             raise JobRejected(f"training job {source_id} is {source.status}; evaluate it once it has succeeded")
+        user_task = str(source.config.get("task", "pointing"))
+    else:
+        user_task = _shipped_user_task(task.user)
+    pointing_only = [
+        name for name, given in (
+            ("variant", task.variant is not None), ("device", task.device is not None),
+            ("task_params", bool(task.task_params.model_dump(exclude_none=True))),
+        ) if given
+    ]  # fmt: skip
+    if user_task not in (None, "pointing") and pointing_only:
+        raise JobRejected(
+            f"{task.user} is a {user_task} user; {', '.join(pointing_only)} apply to pointing users only: "
+            "leave them out to evaluate it on its own task"
+        )
     device_id = None
     if task.device is not None:
         device_id = str(task.device.id)
@@ -132,6 +147,12 @@ def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task:
     config["task_params"] = task.task_params.model_dump(mode="json", exclude_none=True)
     job = Job(owner_id=owner_id, kind=JobKind.EVALUATE.value, config=config, device_id=device_id)
     return _submit(session, queue, job)
+
+
+def _shipped_user_task(user: str) -> str | None:
+    """The task a shipped user was trained for; None for a name not shipped (the worker fails that job)."""
+    shipped = {entry.id: entry for entry in trained_users.shipped_users(trained_users.shipped_users_dir())}
+    return str(shipped[user].config.get("task", "pointing")) if user in shipped else None
 
 
 def _check_device_targets(session: Session, owner_id: int, device_id: str, task: EvaluateTaskIn) -> None:

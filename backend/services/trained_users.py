@@ -22,6 +22,8 @@ from backend.models import Job, JobKind, JobStatus
 SHIPPED_PREFIX = "shipped:"
 #: The file that makes a folder of ``sim/users`` a shipped user.
 SHIPPED_CONFIG = "config.toml"
+#: The user evaluations take when the designer trained none; listed first.
+DEFAULT_SHIPPED_USER = "pointing"
 
 
 @dataclass(frozen=True)
@@ -44,11 +46,13 @@ def shipped_users_dir() -> Path:
 
 
 def shipped_users(folder: Path) -> list[TrainedUser]:
-    """The shipped users in ``folder``, by name, each with the run config it was trained with."""
+    """The shipped users in ``folder``, the default one first and then by name, each with the run
+    config it was trained with."""
     if not folder.is_dir():
         return []
     users = []
-    for user_dir in sorted(path for path in folder.iterdir() if (path / SHIPPED_CONFIG).is_file()):
+    folders = (path for path in folder.iterdir() if (path / SHIPPED_CONFIG).is_file())
+    for user_dir in sorted(folders, key=lambda path: (path.name != DEFAULT_SHIPPED_USER, path.name)):
         with (user_dir / SHIPPED_CONFIG).open("rb") as file:
             config = tomllib.load(file)
         users.append(TrainedUser(f"{SHIPPED_PREFIX}{user_dir.name}", user_dir.name, "shipped", config, None))

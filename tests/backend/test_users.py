@@ -36,10 +36,12 @@ def test_trained_users_start_with_the_shipped_ones(server: Server, bob: str) -> 
         response = client.get("/api/v1/trained-users")
     assert response.status_code == 200
     users = response.json()
-    expected = sorted(path.name for path in SHIPPED_DIR.iterdir() if (path / "config.toml").is_file())
-    assert "pointing" in expected
+    shipped = sorted(path.name for path in SHIPPED_DIR.iterdir() if (path / "config.toml").is_file())
+    assert "pointing" in shipped and len(shipped) > 1
+    # The default user (the one evaluations take when the designer trained none) first, then by name.
+    expected = ["pointing", *(name for name in shipped if name != "pointing")]
     assert [user["id"] for user in users] == [f"shipped:{name}" for name in expected]
-    pointing = users[expected.index("pointing")]
+    pointing = users[0]
     assert (pointing["name"], pointing["source"], pointing["created_at"]) == ("pointing", "shipped", None)
     assert pointing["config"]["task"] == "pointing"
     assert pointing["config"]["training"]["total_steps"] > 0

@@ -1,4 +1,4 @@
-"""The shipped pointing user, evaluated as `simuser evaluate pointing` does."""
+"""The shipped users, evaluated as `simuser evaluate NAME` does."""
 
 import pytest
 
@@ -34,3 +34,32 @@ def test_shipped_tracking_user_follows_the_target(tmp_path):
     # The arm starts hanging, about 0.6 m from the target; a user that did not learn stays there.
     assert summary["mean_distance_m"] < MEAN_DISTANCE_BOUND_M
     assert summary["by_f_max_hz"]["0.05"]["inside_fraction"] > INSIDE_FRACTION_BOUND
+
+
+def test_choice_reaction_is_shipped():
+    assert "choice_reaction" in shipped_users()
+
+
+@pytest.mark.slow
+def test_shipped_choice_reaction_user_presses_the_shown_button(tmp_path):
+    # At its training rate (20 Hz). Measured for these 30 stimuli: all correct, 2.72 s an episode
+    # (100 episodes: 95.2 %, 2.81 ± 0.73 s). Pressing at random would be right a quarter of the
+    # time; a user that never presses takes 40 s an episode.
+    summary = evaluate("choice_reaction", tmp_path, episodes=3, rate_hz=20, seed=123)
+    assert summary["trials"] == 30
+    assert summary["accuracy"] >= 0.8
+    assert summary["mean_episode_time_s"] < 6.0
+
+
+def test_remote_driving_is_shipped():
+    assert "remote_driving" in shipped_users()
+
+
+@pytest.mark.slow
+def test_shipped_remote_driving_user_parks_cars_that_start_outside_the_box(tmp_path):
+    # Measured for these 30 episodes: 10 of the 18 cars that start outside the box parked at the
+    # end, 2.23 s on average to park (50 episodes: 42 %). A user that never drives parks none of them.
+    summary = evaluate("remote_driving", tmp_path, episodes=30, rate_hz=20, seed=123)
+    assert summary["episodes_started_outside"] == 18
+    assert summary["parked_at_end_rate_started_outside"] >= 0.25
+    assert summary["mean_time_to_park_started_outside_s"] < 5.0

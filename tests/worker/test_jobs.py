@@ -269,3 +269,22 @@ def test_killed_worker_is_replaced_and_the_training_resumes_from_its_checkpoint(
     # Counting on from the checkpoint, not from zero.
     assert after_restart[0] == resumed_from + ROLLOUT_STEPS
     assert after_restart == list(range(resumed_from + ROLLOUT_STEPS, total + 1, ROLLOUT_STEPS))
+
+
+def test_pointing_settings_are_refused_for_a_user_of_another_task(stack: Stack) -> None:
+    with stack.server.client(stack.alice) as client:
+        refused = client.post("/api/v1/jobs", json={"kind": "evaluate", "task": {
+            "user": "shipped:tracking", "variant": "iso", "task_params": {"dwell_time_s": 0.2}}})  # fmt: skip
+        before = client.get("/api/v1/jobs").json()["total"]
+    assert refused.status_code == 422
+    assert refused.json()["detail"] == (
+        "shipped:tracking is a tracking user; variant, task_params apply to pointing users only: "
+        "leave them out to evaluate it on its own task"
+    )
+    job = stack.submit(stack.alice, "evaluate", {"user": "shipped:tracking", "episodes": 1, "rate_hz": 20})
+    done = stack.wait_until_finished(stack.alice, job["id"])
+    assert done["status"] == "succeeded", done
+    with stack.server.client(stack.alice) as client:
+        summary = client.get(f"/api/v1/jobs/{job['id']}/summary").json()
+        assert client.get("/api/v1/jobs").json()["total"] == before + 1
+    assert summary["task"] == "tracking" and 0 < summary["mean_distance_m"] < 1.0

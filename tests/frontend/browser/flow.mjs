@@ -183,6 +183,14 @@ async function startEvaluation(page, device) {
   check(await page.getByLabel('target_play').isChecked(), 'target_play is not ticked');
   check(!(await page.getByLabel('label', { exact: true }).isChecked()), 'the site "label" is ticked');
 
+  // A user of another task is evaluated on its own task: no pointing targets, no device.
+  await page.getByLabel('Trained user', { exact: true }).selectOption('shipped:tracking');
+  check(!(await page.getByLabel('Task', { exact: true }).isVisible()), 'the pointing targets are offered for the tracking user');
+  check(!(await page.getByLabel('Device', { exact: true }).isVisible()), 'a device is offered for the tracking user');
+  await page.getByLabel('Trained user', { exact: true }).selectOption('shipped:pointing');
+  check(await page.getByLabel('Device', { exact: true }).isVisible(), 'the device is not offered again for the pointing user');
+  check((await page.getByLabel('Task', { exact: true }).inputValue()) === 'device', "the task is not the device's target sites again");
+
   // Client-side validation, as the API's: too many episodes, a position out of reach.
   await page.getByLabel('Episodes', { exact: true }).fill('1001');
   await page.getByLabel('forward (x)').fill('2.5');

@@ -20,6 +20,9 @@ const TASKS = [
 ];
 const DEVICE_TARGETS = { kind: 'device', label: 'Pointing at the device’s target sites', variant: 'device' };
 
+/** The task a trained user was trained for (its run config's; pointing when unset, as the API's default). */
+const taskOf = (user) => user?.config?.task ?? 'pointing';
+
 /** Defaults of the form: the API's for an evaluation, PointingConfig's for a training. */
 const EVALUATE_DEFAULTS = { episodes: 100, rate_hz: 100, seed: 0 };
 const TASK_PARAMS = [
@@ -106,17 +109,21 @@ function buildForm({ users, devices, query }) {
     name: 'user',
     hint: 'A user shipped with simuser, or one of your succeeded training jobs.',
   });
+  // The form trains pointing users, so only a pointing user can start one.
   const startSelect = h('select', { name: 'init_from' },
     h('option', { value: '' }, 'Nothing: random initial weights'),
-    users.filter((user) => user.source === 'shipped').map((user) => h('option', { value: user.id }, `Shipped user ${user.name}`)));
+    users.filter((user) => user.source === 'shipped' && taskOf(user) === 'pointing')
+      .map((user) => h('option', { value: user.id }, `Shipped user ${user.name}`)));
   fields.init_from = field('Start from', startSelect, {
     name: 'init_from',
     hint: 'Fine-tune a shipped user: the run takes its config (perception, control, network) and weights, with the task parameters below throughout (no curriculum).',
   });
   for (const user of users) {
     const label = user.source === 'shipped' ? `Shipped: ${user.name}` : `Training ${shortId(user.id)} (${(user.config?.training?.total_steps ?? 0).toLocaleString('en')} steps)`;
-    userSelect.append(h('option', { value: user.id }, label));
+    userSelect.append(h('option', { value: user.id }, taskOf(user) === 'pointing' ? label : `${label} — ${taskOf(user).replace('_', ' ')} task`));
   }
+  /** Targets, devices and task parameters are pointing's; a user of another task is evaluated on its own. */
+  const pointingUser = () => taskOf(users.find((user) => user.id === userSelect.value)) === 'pointing';
   const preselected = query.get('user');
   if (preselected && users.some((user) => user.id === preselected)) userSelect.value = preselected;
 
@@ -170,8 +177,9 @@ function buildForm({ users, devices, query }) {
     hint: 'About 1,300 steps/s on two CPU cores: 1,000,000 steps take about 13 minutes.',
   });
 
+  const deviceSet = h('fieldset', {}, h('legend', {}, 'Device'), fields.device, placement);
   const evaluateSection = h('div', {},
-    h('fieldset', {}, h('legend', {}, 'Device'), fields.device, placement),
+    deviceSet,
     h('fieldset', {}, h('legend', {}, 'Evaluation'), h('div', { class: 'grid' }, fields.episodes, fields.rate_hz, fields.seed)));
   const trainSection = h('div', {},
     h('fieldset', {}, h('legend', {}, 'Task parameters'), h('div', { class: 'grid' }, TASK_PARAMS.map(([name]) => fields[name]))),
@@ -203,10 +211,13 @@ function buildForm({ users, devices, query }) {
     trainSection.hidden = evaluating;
     fields.user.hidden = !evaluating;
     fields.init_from.hidden = evaluating;
+    fields.variant.hidden = evaluating && !pointingUser();
+    deviceSet.hidden = evaluating && !pointingUser();
     submit.textContent = evaluating ? 'Start the evaluation' : 'Start the training';
     syncTasks();
   };
   for (const radio of kindRadios) radio.addEventListener('change', syncKind);
+  userSelect.addEventListener('change', syncKind);
   deviceSelect.addEventListener('change', syncDevice);
   syncDevice();
   syncKind();
@@ -215,7 +226,9 @@ function buildForm({ users, devices, query }) {
   /** The request body as the form stands. */
   const build = () => {
     if (kind() === 'evaluate') {
-      const task = { user: userSelect.value, episodes: episodes.valueAsNumber, rate_hz: rate.valueAsNumber, seed: seed.valueAsNumber, variant: taskSelect.value };
+      const task = { user: userSelect.value, episodes: episodes.valueAsNumber, rate_hz: rate.valueAsNumber, seed: seed.valueAsNumber };
+      if (!pointingUser()) return { kind: 'evaluate', task };
+      task.variant = taskSelect.value;
       const device = selectedDevice();
       if (device) {
         const ticked = siteBoxes().filter((box) => box.checked).map((box) => box.value);
