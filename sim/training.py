@@ -268,7 +268,8 @@ class TrainingCallback(BaseCallback):
         with open(self.run_dir / METRICS, "a") as log:
             log.write(json.dumps(metrics) + "\n")
         total = self.config.training.total_steps
-        eta = (total - self.num_timesteps) / steps_per_s if steps_per_s > 0 else math.inf
+        # The last rollout may overshoot total_steps (whole rollouts only): nothing is left then.
+        eta = max(0, total - self.num_timesteps) / steps_per_s if steps_per_s > 0 else math.inf
         progress = Progress(self.num_timesteps, total, steps_per_s, eta, metrics)
         for hook in self.hooks:
             hook(progress)

@@ -84,6 +84,13 @@ def test_run_folder_records_config_versions_and_metrics(tmp_path):
     assert metric["steps_per_s"] > 0
 
 
+def test_progress_never_reports_a_negative_eta_when_the_last_rollout_overshoots(tmp_path):
+    seen = []
+    result = train(tiny_config(total_steps=ROLLOUT - 28), tmp_path, hooks=[seen.append])
+    assert result.steps_done == ROLLOUT  # whole rollouts only
+    assert seen[-1].steps_done == ROLLOUT and seen[-1].eta_s == 0
+
+
 def test_threads_bound_pytorch_and_are_checked(tmp_path):
     threads_seen = []
     before = torch.get_num_threads()
