@@ -124,7 +124,7 @@ def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task:
             raise JobRejected(f"no training job {source_id} in your account")
         if source.status != JobStatus.SUCCEEDED:
             raise JobRejected(f"training job {source_id} is {source.status}; evaluate it once it has succeeded")
-        user_task = str(source.config.get("task", "pointing"))
+        user_task: str | None = str(source.config.get("task", "pointing"))
     else:
         user_task = _shipped_user_task(task.user)
     pointing_only = [
