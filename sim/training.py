@@ -353,14 +353,14 @@ def _initialise_from(model: PPO, env: VecNormalize, source: str, partial: bool =
         env.ret_rms = copy.deepcopy(user.normalization.ret_rms)
 
 
-def _vector_layout(space: spaces.Dict) -> dict[str, slice]:
-    """Where each vector observation sits in the input of :class:`SimUserExtractor`'s encoder."""
+def _vector_layout(policy: Any) -> dict[str, slice]:
+    """Where each vector observation sits in the input of the policy's encoder, in the order
+    :class:`SimUserExtractor` concatenates them."""
     layout, start = {}, 0
-    for key, sub in space.spaces.items():
-        if key != "vision":
-            size = int(np.prod(sub.shape or ()))
-            layout[key] = slice(start, start + size)
-            start += size
+    for key in policy.features_extractor.vector_keys:
+        size = int(np.prod(policy.observation_space[key].shape))
+        layout[key] = slice(start, start + size)
+        start += size
     return layout
 
 
@@ -391,7 +391,7 @@ def _transfer(model: PPO, env: VecNormalize, user: Any, source: str) -> None:
     weight = torch.zeros_like(ours[encoder])
     stats = user.normalization.obs_rms if user.normalization is not None else None
     fresh_stats = copy.deepcopy(env.obs_rms) if env.norm_obs else None
-    theirs_layout, ours_layout = _vector_layout(theirs_space), _vector_layout(ours_space)
+    theirs_layout, ours_layout = _vector_layout(user.policy.policy), _vector_layout(model.policy)
     for key, ours_slice in ours_layout.items():
         if key not in theirs_layout:
             continue
@@ -399,15 +399,12 @@ def _transfer(model: PPO, env: VecNormalize, user: Any, source: str) -> None:
         size, their_size = ours_slice.stop - ours_slice.start, theirs_slice.stop - theirs_slice.start
         # The same observation of another size: only the target's leading values mean the same.
         shared = size if size == their_size else TargetPerception.common_size if key == TargetPerception.key else 0
-        for i in range(shared):
-            variance = float(stats[key].var[i]) if stats is not None else 1.0
-            if variance < CONSTANT_VARIANCE:
-                continue
-            weight[:, ours_slice.start + i] = theirs[encoder][:, theirs_slice.start + i]
-            if fresh_stats is not None and stats is not None:
-                fresh_stats[key].mean[i] = stats[key].mean[i]
-                fresh_stats[key].var[i] = stats[key].var[i]
-                fresh_stats[key].count = stats[key].count
+        kept = np.array([i for i in range(shared) if stats is None or stats[key].var[i] >= CONSTANT_VARIANCE], int)
+        weight[:, ours_slice.start + kept] = theirs[encoder][:, theirs_slice.start + kept]
+        if fresh_stats is not None and stats is not None:
+            fresh_stats[key].mean[kept] = stats[key].mean[kept]
+            fresh_stats[key].var[kept] = stats[key].var[kept]
+            fresh_stats[key].count = stats[key].count
     state[encoder] = weight
     model.policy.load_state_dict(state, strict=False)
     if fresh_stats is not None:

@@ -127,12 +127,9 @@ def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task:
         user_task: str | None = str(source.config.get("task", "pointing"))
     else:
         user_task = _shipped_user_task(task.user)
-    pointing_only = [
-        name for name, given in (
-            ("variant", task.variant is not None), ("device", task.device is not None),
-            ("task_params", bool(task.task_params.model_dump(exclude_none=True))),
-        ) if given
-    ]  # fmt: skip
+    changed_params = task.task_params.model_dump(mode="json", exclude_none=True)
+    pointing_only = [name for name in ("variant", "device") if getattr(task, name) is not None]
+    pointing_only += ["task_params"] if changed_params else []
     if user_task not in (None, "pointing") and pointing_only:
         raise JobRejected(
             f"{task.user} is a {user_task} user; {', '.join(pointing_only)} apply to pointing users only: "
@@ -144,15 +141,16 @@ def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task:
         _check_device_targets(session, owner_id, device_id, task)
     config = task.model_dump(mode="json")
     # Only the parameters the request changes: the rest are the trained user's.
-    config["task_params"] = task.task_params.model_dump(mode="json", exclude_none=True)
+    config["task_params"] = changed_params
     job = Job(owner_id=owner_id, kind=JobKind.EVALUATE.value, config=config, device_id=device_id)
     return _submit(session, queue, job)
 
 
 def _shipped_user_task(user: str) -> str | None:
     """The task a shipped user was trained for; None for a name not shipped (the worker fails that job)."""
-    shipped = {entry.id: entry for entry in trained_users.shipped_users(trained_users.shipped_users_dir())}
-    return str(shipped[user].config.get("task", "pointing")) if user in shipped else None
+    name = user.removeprefix(trained_users.SHIPPED_PREFIX)
+    shipped = trained_users.shipped_user(trained_users.shipped_users_dir(), name)
+    return None if shipped is None else str(shipped.config.get("task", "pointing"))
 
 
 def _check_device_targets(session: Session, owner_id: int, device_id: str, task: EvaluateTaskIn) -> None:

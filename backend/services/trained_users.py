@@ -51,12 +51,22 @@ def shipped_users(folder: Path) -> list[TrainedUser]:
     if not folder.is_dir():
         return []
     users = []
-    folders = (path for path in folder.iterdir() if (path / SHIPPED_CONFIG).is_file())
-    for user_dir in sorted(folders, key=lambda path: (path.name != DEFAULT_SHIPPED_USER, path.name)):
-        with (user_dir / SHIPPED_CONFIG).open("rb") as file:
-            config = tomllib.load(file)
-        users.append(TrainedUser(f"{SHIPPED_PREFIX}{user_dir.name}", user_dir.name, "shipped", config, None))
+    names = sorted((path.name for path in folder.iterdir()), key=lambda name: (name != DEFAULT_SHIPPED_USER, name))
+    for name in names:
+        if (user := shipped_user(folder, name)) is not None:
+            users.append(user)
     return users
+
+
+def shipped_user(folder: Path, name: str) -> TrainedUser | None:
+    """The shipped user ``name`` (a folder of ``folder``, as the API's ``shipped:<name>`` pattern
+    allows), or None if none is shipped so."""
+    path = folder / name / SHIPPED_CONFIG
+    if not path.is_file():
+        return None
+    with path.open("rb") as file:
+        config = tomllib.load(file)
+    return TrainedUser(f"{SHIPPED_PREFIX}{name}", name, "shipped", config, None)
 
 
 def trained_users(session: Session, owner_id: int, shipped_dir: Path) -> list[TrainedUser]:

@@ -9,8 +9,9 @@ MEAN_DISTANCE_BOUND_M = 0.10
 INSIDE_FRACTION_BOUND = 0.6
 
 
-def test_pointing_is_shipped():
-    assert "pointing" in shipped_users()
+@pytest.mark.parametrize("name", ["pointing", "tracking", "choice_reaction", "remote_driving"])
+def test_every_task_has_a_shipped_user(name):
+    assert name in shipped_users()
 
 
 @pytest.mark.slow
@@ -20,10 +21,6 @@ def test_shipped_pointing_user_points(tmp_path):
     # Measured: 52.1 % of these 140 trials (59.4 % over 100 episodes); the bar is 95 %.
     assert summary["success_rate"] >= 0.45
     assert summary["fitts"]["b_s_per_bit"] > 0
-
-
-def test_tracking_is_shipped():
-    assert "tracking" in shipped_users()
 
 
 @pytest.mark.slow
@@ -36,10 +33,6 @@ def test_shipped_tracking_user_follows_the_target(tmp_path):
     assert summary["by_f_max_hz"]["0.05"]["inside_fraction"] > INSIDE_FRACTION_BOUND
 
 
-def test_choice_reaction_is_shipped():
-    assert "choice_reaction" in shipped_users()
-
-
 @pytest.mark.slow
 def test_shipped_choice_reaction_user_presses_the_shown_button(tmp_path):
     # At its training rate (20 Hz). Measured for these 30 stimuli: all correct, 2.72 s an episode
@@ -49,10 +42,6 @@ def test_shipped_choice_reaction_user_presses_the_shown_button(tmp_path):
     assert summary["trials"] == 30
     assert summary["accuracy"] >= 0.8
     assert summary["mean_episode_time_s"] < 6.0
-
-
-def test_remote_driving_is_shipped():
-    assert "remote_driving" in shipped_users()
 
 
 @pytest.mark.slow
