@@ -53,6 +53,10 @@ class PointingConfig:
     """Distance of the target plane's centre to the right of the shoulder."""
     plane_width_m: float = 0.60
     plane_height_m: float = 0.60
+    plane_depth_m: float = 0.0
+    """Targets lie up to half this in front of or behind the plane (0: on it, the paper's task). A
+    training curriculum uses it so that the user learns to bend its elbow: on the paper's plane,
+    most targets are within reach of the straight arm."""
     target_radius_min_m: float = 0.05
     target_radius_max_m: float = 0.15
     dwell_time_s: float = 0.5
@@ -93,6 +97,8 @@ class PointingConfig:
             raise ValueError("variant 'device' takes its targets from a device: set device_path")
         if len(self.device_position_m) != 3 or len(self.device_euler_deg) != 3:
             raise ValueError("device_position_m and device_euler_deg take three numbers each")
+        if self.plane_depth_m < 0:
+            raise ValueError("plane_depth_m must be >= 0")
         if not 0 < self.target_radius_min_m <= self.target_radius_max_m:
             raise ValueError("need 0 < target_radius_min_m <= target_radius_max_m")
         if self.targets_per_episode < 1 or self.max_sampling_tries < 1 or self.iso_target_count < 2:
@@ -240,7 +246,8 @@ class PointingTask:
         c = self.config
         lateral = rng.uniform(-c.plane_width_m / 2, c.plane_width_m / 2)
         vertical = rng.uniform(-c.plane_height_m / 2, c.plane_height_m / 2)
-        return self._plane_centre + np.array([0.0, lateral, vertical])
+        forward = rng.uniform(-c.plane_depth_m / 2, c.plane_depth_m / 2) if c.plane_depth_m else 0.0
+        return self._plane_centre + np.array([forward, lateral, vertical])
 
     def step(
         self, model: mujoco.MjModel, state: SimState, fingertip: np.ndarray, dt_s: float, rng: np.random.Generator

@@ -260,3 +260,17 @@ def test_a_curriculum_can_move_and_shrink_the_target_plane_between_episodes():
         assert offset[0] == pytest.approx(0.55)
         assert 0.05 - 0.15 <= offset[1] <= 0.05 + 0.15 and -0.10 <= offset[2] <= 0.10
     env.close()
+
+
+def test_a_curriculum_can_give_the_targets_depth():
+    env = SimUserEnv(vision=False)
+    env.update_task_config(plane_offset_forward_m=0.45, plane_depth_m=0.20)
+    shoulder = landmarks().shoulder
+    forward = []
+    for seed in range(30):
+        env.reset(seed=seed)
+        forward.append((env.task.target_position - shoulder)[0])
+    assert 0.35 <= min(forward) < 0.40 and 0.50 < max(forward) <= 0.55
+    with pytest.raises(ValueError, match="plane_depth_m"):
+        PointingConfig(plane_depth_m=-0.1)
+    env.close()
