@@ -1,7 +1,10 @@
 import pytest
 
 from sim.config import ConfigError, CurriculumPoint, RunConfig, dump_config, load_config
+from sim.tasks import task_entry
 from sim.tasks.pointing import PointingConfig
+from sim.training import Curriculum
+from tests.sim.helpers import CONFIGS
 
 
 def write(tmp_path, text):
@@ -74,3 +77,15 @@ def test_resolved_config_reads_back_equal(tmp_path):
         ),
     )
     assert load_config(write(tmp_path, dump_config(config))) == config
+
+
+@pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.toml")), ids=lambda path: path.stem)
+def test_every_config_makes_a_valid_task_at_every_curriculum_point(path):
+    config = load_config(path)
+    task_config = task_entry(config.task).config_class
+    curriculum = Curriculum(config.curriculum)
+    for step in [0, *(point.step for point in config.curriculum), config.training.total_steps]:
+        params = {**config.task_params, **curriculum.params_at(step)}
+        made = task_config(**params)  # raises on an unknown field or a value out of range
+        for name, value in params.items():
+            assert getattr(made, name) == (tuple(value) if isinstance(value, list) else value), (path.name, step, name)
