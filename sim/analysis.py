@@ -411,3 +411,18 @@ def compare_minimum_jerk(projection: ProjectedTrajectory, end_index: int | None 
         position_rmse=float(np.sqrt(np.mean((position - profile_position) ** 2))),
         velocity_rmse_per_s=float(np.sqrt(np.mean((velocity - profile_velocity) ** 2))),
     )
+
+
+def joint_angle_spread(angles_rad: npt.ArrayLike, names: Sequence[str]) -> dict[str, dict[str, float]]:
+    """5th percentile, median and 95th percentile of each joint's angle, in degrees.
+
+    Shows which postures a user works in: a user whose elbow flexion spans only its limit (0°) reaches with
+    the elbow locked straight.
+    """
+    degrees = np.degrees(np.asarray(angles_rad, dtype=float))
+    if degrees.ndim != 2 or degrees.shape[1] != len(names) or degrees.shape[0] == 0:
+        raise ValueError(f"need a (steps, {len(names)}) array of joint angles, got shape {degrees.shape}")
+    low, median, high = np.percentile(degrees, [5, 50, 95], axis=0)
+    return {
+        name: {"p5": float(low[i]), "median": float(median[i]), "p95": float(high[i])} for i, name in enumerate(names)
+    }

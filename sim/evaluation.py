@@ -265,6 +265,7 @@ def _analyse(recorder: _Recorder, out_dir: Path) -> dict[str, Any]:
     except ValueError as error:
         results["throughput"] = {"error": str(error)}
     steps = {key: np.asarray(value) for key, value in recorder.steps.items()}
+    results["joint_angles_deg"] = analysis.joint_angle_spread(steps["joint_angles_rad"], INDEPENDENT_JOINTS)
     projections, widths, comparisons = [], [], []
     for row in recorder.rows:
         if not row["hit"] or row["trial"] == 0:

@@ -8,6 +8,7 @@ from sim.analysis import (
     effective_throughput,
     first_entry_index,
     fit_fitts,
+    joint_angle_spread,
     mean_projection_by_width,
     minimum_jerk,
     previous_target_positions,
@@ -232,3 +233,14 @@ def test_plots_write_svg_and_png(tmp_path):
 
     assert sorted(p.suffix for p in written) == [".png", ".png", ".png", ".svg", ".svg", ".svg"]
     assert all(p.is_file() and p.stat().st_size > 0 for p in written)
+
+
+def test_joint_angle_spread_gives_percentiles_in_degrees():
+    # 101 steps: elbow flexion 0..100 degrees, a shoulder held at 30 degrees.
+    elbow = np.radians(np.arange(101.0))
+    angles = np.column_stack([np.full(101, np.radians(30.0)), elbow])
+    spread = joint_angle_spread(angles, ["shoulder_elv", "elbow_flexion"])
+    assert spread["elbow_flexion"] == pytest.approx({"p5": 5.0, "median": 50.0, "p95": 95.0})
+    assert spread["shoulder_elv"] == pytest.approx({"p5": 30.0, "median": 30.0, "p95": 30.0})
+    with pytest.raises(ValueError, match="joint angles"):
+        joint_angle_spread(angles, ["only_one"])

@@ -52,6 +52,11 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
     for key in ("mean_trial_time_s", "fitts", "throughput", "effort", "config", "versions", "seed"):
         assert key in saved
     assert saved["seed"] == 7 and saved["rate_hz"] == 100
+    elbow = saved["joint_angles_deg"]["elbow_flexion"]
+    recorded = np.degrees(trajectories["joint_angles_rad"][:, 3])
+    assert elbow["p5"] <= elbow["median"] <= elbow["p95"]
+    assert elbow["median"] == pytest.approx(float(np.median(recorded)))
+    assert set(saved["joint_angles_deg"]) == set(trajectories["joint_names"])
 
 
 def test_unknown_user_names_the_shipped_ones(tmp_path):
