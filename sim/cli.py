@@ -65,12 +65,17 @@ def _evaluate(args: argparse.Namespace) -> None:
     if "headline" in summary:  # the tasks beyond pointing word their own results
         print(f"{summary['headline']}; results in {out}")
         return
-    fitts = summary.get("fitts", {})
+    fitts, between = summary.get("fitts", {}), summary.get("fitts_between_targets", {})
     fitts_text = (
         f"Fitts a = {fitts['a_s']:.3f} s, b = {fitts['b_s_per_bit']:.3f} s/bit, R² = {fitts['r_squared']:.3f}"
         if "a_s" in fitts
         else f"Fitts: {fitts.get('error')}"
     )
+    if "a_s" in between:
+        fitts_text += (
+            f" (between targets, without each episode's first reach: b = {between['b_s_per_bit']:.3f} s/bit, "
+            f"R² = {between['r_squared']:.3f})"
+        )
     print(
         f"{summary['trials']} trials, success rate {summary['success_rate']:.2%}, "
         f"mean trial time {summary['mean_trial_time_s']:.3f} s; {fitts_text}; results in {out}"

@@ -14,8 +14,10 @@ summary and plots (paper §4.2).
   ``activation`` (26 muscles), ``target_m``, ``target_radius_m``, plus ``joint_names`` and
   ``muscle_names``;
 - ``model.mjb``: the compiled scene the episodes ran in (arm, task objects, device), for replay;
-- ``summary.json``: success rate, trial and movement times, Fitts fit, effective throughput,
-  effort, the minimum-jerk comparison, and the user, config, seed and library versions;
+- ``summary.json``: success rate, trial and movement times, Fitts fit (``fitts``: all hit trials,
+  the paper's method; ``fitts_between_targets``: without each episode's first trial, which starts
+  from the resting arm, as ISO sequences do), effective throughput, effort, the minimum-jerk
+  comparison, and the user, config, seed and library versions;
 - ``plots/``: ``fitts``, ``projected_by_width``, ``min_jerk`` and ``movement_time``, each as SVG and PNG;
 - ``report.html`` and ``report.pdf``: the figures, plots, device preview, config and versions (`sim.report`).
 """
@@ -235,6 +237,11 @@ def _trial_table(rows: list[dict[str, Any]]) -> analysis.TrialTable:
     )  # fmt: skip
 
 
+def _fitts_entry(fit: analysis.FittsFit) -> dict[str, Any]:
+    return {"a_s": fit.a_s, "b_s_per_bit": fit.b_s_per_bit, "r_squared": fit.r_squared,
+            "n_groups": fit.n_groups, "n_trials": fit.n_trials}  # fmt: skip
+
+
 def _analyse(recorder: _Recorder, out_dir: Path) -> dict[str, Any]:
     table = _trial_table(recorder.rows)
     results: dict[str, Any] = {}
@@ -242,13 +249,19 @@ def _analyse(recorder: _Recorder, out_dir: Path) -> dict[str, Any]:
     plot_dir.mkdir(exist_ok=True)
     try:
         fit = analysis.fit_fitts(table.distance_m, table.width_m, table.movement_time_s, table.hit)
-        results["fitts"] = {"a_s": fit.a_s, "b_s_per_bit": fit.b_s_per_bit, "r_squared": fit.r_squared,
-                            "n_groups": fit.n_groups, "n_trials": fit.n_trials}  # fmt: skip
+        results["fitts"] = _fitts_entry(fit)
         plots.plot_fitts(fit, plot_dir, trials=table)
     except ValueError as error:
         results["fitts"] = {"error": str(error)}
     # The first trial of an episode starts from the resting arm, not from a target: ISO sequences skip it.
     movements = table.trial > 0
+    try:
+        results["fitts_between_targets"] = _fitts_entry(analysis.fit_fitts(
+            table.distance_m[movements], table.width_m[movements], table.movement_time_s[movements],
+            table.hit[movements],
+        ))  # fmt: skip
+    except ValueError as error:
+        results["fitts_between_targets"] = {"error": str(error)}
     try:
         previous = analysis.previous_target_positions(table)
         throughput = analysis.effective_throughput(

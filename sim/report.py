@@ -48,6 +48,7 @@ def headline_figures(summary: dict[str, Any]) -> list[tuple[str, str]]:
     if "figures" in summary:  # the tasks beyond pointing name their own figures (sim.evaluations)
         return [(str(label), str(value)) for label, value in summary["figures"].items()]
     fitts = summary.get("fitts") or {}
+    between = summary.get("fitts_between_targets") or {}  # without each episode's first reach, from rest
     throughput = summary.get("throughput") or {}
     effort = summary.get("effort") or {}
     success_rate = summary.get("success_rate")
@@ -60,6 +61,8 @@ def headline_figures(summary: dict[str, Any]) -> list[tuple[str, str]]:
         ("Fitts a", _number(fitts.get("a_s"), "s", 4) if "error" not in fitts else fitts["error"]),
         ("Fitts b", _number(fitts.get("b_s_per_bit"), "s/bit", 4) if "error" not in fitts else "—"),
         ("Fitts R²", _number(fitts.get("r_squared"), "", 4) if "error" not in fitts else "—"),
+        ("Fitts b between targets", _number(between.get("b_s_per_bit"), "s/bit", 4)),
+        ("Fitts R² between targets", _number(between.get("r_squared"), "", 4)),
         (
             "Effective throughput",
             _number(throughput.get("throughput_bits_per_s"), "bits/s") if "error" not in throughput else "—",

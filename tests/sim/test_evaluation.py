@@ -5,6 +5,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from sim.analysis import fit_fitts
 from sim.config import ConfigError, PerceptionSettings
 from sim.evaluation import TRIAL_COLUMNS, evaluate, learning_curve
 from tests.sim.helpers import tiny_trained_run
@@ -52,6 +53,17 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
     for key in ("mean_trial_time_s", "fitts", "throughput", "effort", "config", "versions", "seed"):
         assert key in saved
     assert saved["seed"] == 7 and saved["rate_hz"] == 100
+    # The between-targets fit leaves out each episode's first trial (it starts from the resting arm).
+    later = [row for row in rows if row["trial"] != "0"]
+    try:
+        expected = fit_fitts(*(np.array([float(row[key]) for row in later]) for key in
+                               ("distance_m", "width_m", "movement_time_s", "hit")))  # fmt: skip
+    except ValueError as error:
+        assert saved["fitts_between_targets"] == {"error": str(error)}
+    else:
+        between = saved["fitts_between_targets"]
+        assert between["n_trials"] == sum(row["hit"] == "1" for row in later)
+        assert between["r_squared"] == pytest.approx(expected.r_squared, nan_ok=True)
     elbow = saved["joint_angles_deg"]["elbow_flexion"]
     recorded = np.degrees(trajectories["joint_angles_rad"][:, 3])
     assert elbow["p5"] <= elbow["median"] <= elbow["p95"]

@@ -19,6 +19,7 @@ SUMMARY = {
     "mean_movement_time_s": 0.6,
     "effort": {"mean_per_trial": 1.25, "mean_per_step": 0.05},
     "fitts": {"a_s": 0.1234, "b_s_per_bit": 0.2345, "r_squared": 0.8765, "n_groups": 3, "n_trials": 3},
+    "fitts_between_targets": {"a_s": 0.05, "b_s_per_bit": 0.1543, "r_squared": 0.9345, "n_groups": 3, "n_trials": 2},
     "throughput": {"throughput_bits_per_s": 4.5, "error_rate": 0.25},
     "config": {"task": {"name": "pointing & <clicking>"}},
     "versions": {"mujoco": "4.0.1"},
@@ -44,6 +45,7 @@ def test_report_shows_the_summary_escaped_in_html_and_pdf(tmp_path: Path) -> Non
     page = html_path.read_text()
     assert "75.0 %" in page
     assert "0.1234 s" in page and "0.2345 s/bit" in page and "0.8765" in page
+    assert "0.1543 s/bit" in page and "0.9345" in page
     assert "4.500 bits/s" in page and "0.250" in page
     assert "&lt;script&gt;" in page and "<script>" not in page
     assert "pointing &amp; &lt;clicking&gt;" in page

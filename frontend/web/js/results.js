@@ -28,6 +28,12 @@ export function headlineFigures(summary) {
     figure('fitts_a_s', 'Fitts a (intercept)', fitts.a_s, (v) => seconds(v)),
     figure('fitts_b_s_per_bit', 'Fitts b (slope)', fitts.b_s_per_bit, (v) => `${number(v)} s/bit`),
     figure('fitts_r_squared', 'Fitts R²', fitts.r_squared, (v) => number(v)),
+    figure(
+      'fitts_between_targets_r_squared',
+      'Fitts R² between targets (without each episode’s first reach)',
+      summary.fitts_between_targets?.r_squared,
+      (v) => number(v),
+    ),
     figure('throughput', 'Effective throughput', throughput.throughput_bits_per_s, (v) => `${number(v, 2)} bit/s`),
     figure('trials', 'Trials (hits)', summary.trials, (v) => `${integer(v)} (${integer(summary.hits)})`),
   ];

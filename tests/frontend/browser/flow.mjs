@@ -252,6 +252,7 @@ async function checkResults(page, jobId) {
     fitts_a_s: summary.fitts?.a_s,
     fitts_b_s_per_bit: summary.fitts?.b_s_per_bit,
     fitts_r_squared: summary.fitts?.r_squared,
+    fitts_between_targets_r_squared: summary.fitts_between_targets?.r_squared,
     throughput: summary.throughput?.throughput_bits_per_s,
     trials: summary.trials,
   };
