@@ -18,10 +18,10 @@ def test_every_task_has_a_shipped_user(name):
 def test_shipped_pointing_user_points(tmp_path):
     summary = evaluate("pointing", tmp_path, episodes=10, rate_hz=100, seed=123)
     assert summary["trials"] == 140
-    # Measured: 97.9 % of these 140 trials (98.3 % over 100 episodes; the bar is 95 %).
-    # The user shipped before reached 52.1 % here with its elbow locked straight (median -0.7 deg);
-    # this one bends it (median 51 deg).
-    assert summary["success_rate"] >= 0.9
+    # Measured: 100 % of these 140 trials (99.8 % over 100 episodes; the bar is 95 %), b =
+    # 0.147 s/bit. The first user shipped reached 52.1 % here with its elbow locked straight
+    # (median -0.7 deg); this one bends it (median 54 deg).
+    assert summary["success_rate"] >= 0.95
     assert summary["fitts"]["b_s_per_bit"] > 0
     assert summary["joint_angles_deg"]["elbow_flexion"]["median"] > 20.0
 
