@@ -237,9 +237,15 @@ def _trial_table(rows: list[dict[str, Any]]) -> analysis.TrialTable:
     )  # fmt: skip
 
 
-def _fitts_entry(fit: analysis.FittsFit) -> dict[str, Any]:
-    return {"a_s": fit.a_s, "b_s_per_bit": fit.b_s_per_bit, "r_squared": fit.r_squared,
-            "n_groups": fit.n_groups, "n_trials": fit.n_trials}  # fmt: skip
+def _fit_fitts(table: analysis.TrialTable, rows: Any) -> tuple[analysis.FittsFit | None, dict[str, Any]]:
+    """The Fitts fit of the trials ``rows`` selects, and its summary entry (the reason when it cannot be fitted)."""
+    try:
+        fit = analysis.fit_fitts(table.distance_m[rows], table.width_m[rows], table.movement_time_s[rows],
+                                 table.hit[rows])  # fmt: skip
+    except ValueError as error:
+        return None, {"error": str(error)}
+    return fit, {"a_s": fit.a_s, "b_s_per_bit": fit.b_s_per_bit, "r_squared": fit.r_squared,
+                 "n_groups": fit.n_groups, "n_trials": fit.n_trials}  # fmt: skip
 
 
 def _analyse(recorder: _Recorder, out_dir: Path) -> dict[str, Any]:
@@ -247,21 +253,12 @@ def _analyse(recorder: _Recorder, out_dir: Path) -> dict[str, Any]:
     results: dict[str, Any] = {}
     plot_dir = out_dir / "plots"
     plot_dir.mkdir(exist_ok=True)
-    try:
-        fit = analysis.fit_fitts(table.distance_m, table.width_m, table.movement_time_s, table.hit)
-        results["fitts"] = _fitts_entry(fit)
+    fit, results["fitts"] = _fit_fitts(table, slice(None))
+    if fit is not None:
         plots.plot_fitts(fit, plot_dir, trials=table)
-    except ValueError as error:
-        results["fitts"] = {"error": str(error)}
     # The first trial of an episode starts from the resting arm, not from a target: ISO sequences skip it.
     movements = table.trial > 0
-    try:
-        results["fitts_between_targets"] = _fitts_entry(analysis.fit_fitts(
-            table.distance_m[movements], table.width_m[movements], table.movement_time_s[movements],
-            table.hit[movements],
-        ))  # fmt: skip
-    except ValueError as error:
-        results["fitts_between_targets"] = {"error": str(error)}
+    _, results["fitts_between_targets"] = _fit_fitts(table, movements)
     try:
         previous = analysis.previous_target_positions(table)
         throughput = analysis.effective_throughput(
