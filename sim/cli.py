@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = 
     evaluate = commands.add_parser("evaluate", help="evaluate a trained user; writes trials, trajectories, summary")
     evaluate.add_argument("user", help="a run folder or the name of a shipped user (e.g. pointing)")
     evaluate.add_argument("--episodes", type=int, default=100, help="episodes to run (default 100)")
-    evaluate.add_argument("--rate-hz", type=float, default=100.0, help="policy rate (default 100, the paper's)")
+    evaluate.add_argument("--rate-hz", type=float, default=100.0, help="policy rate in Hz (default 100)")
     evaluate.add_argument("--task-variant", choices=["random", "iso", "device"],
                           help="task variant (default: as trained; 'device' with --device)")  # fmt: skip
     evaluate.add_argument(

@@ -15,14 +15,16 @@ def test_every_task_has_a_shipped_user(name):
 
 
 @pytest.mark.slow
-def test_shipped_pointing_user_points(tmp_path):
-    summary = evaluate("pointing", tmp_path, episodes=10, rate_hz=100, seed=123)
-    assert summary["trials"] == 140
-    # Measured: 100 % of these 140 trials (99.8 % over 100 episodes; the bar is 95 %), b =
-    # 0.147 s/bit. The first user shipped reached 52.1 % here with its elbow locked straight
-    # (median -0.7 deg); this one bends it (median 54 deg).
+def test_shipped_pointing_user_meets_the_bar(tmp_path):
+    # The acceptance run, `simuser evaluate pointing --episodes 100 --rate-hz 100`.
+    # Measured: 95.50 % of 1,400 trials, b = 0.245 s/bit, R² = 0.922 (another 100 episodes from
+    # seed 1000: 96.2 %, R² 0.935). The user shipped before it, trained at 20 Hz, reached R² 0.845
+    # here; the first user, with its elbow locked straight (median -0.7 deg), 59.4 % and 0.622.
+    summary = evaluate("pointing", tmp_path, episodes=100, rate_hz=100, seed=0)
+    assert summary["trials"] == 1400
     assert summary["success_rate"] >= 0.95
     assert summary["fitts"]["b_s_per_bit"] > 0
+    assert summary["fitts"]["r_squared"] >= 0.9
     assert summary["joint_angles_deg"]["elbow_flexion"]["median"] > 20.0
 
 
