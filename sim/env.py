@@ -79,7 +79,7 @@ class SimUserEnv(gym.Env):
             is ``"eye"`` or ``"fingertip"``.
         stateful: include the task's stateful information (if it has any).
         control: control mode, effort weight and motor noise.
-        action_rate_hz: policy rate (20 Hz in the paper's training; evaluations default to 100 Hz).
+        action_rate_hz: policy rate (uitb trains at 20 Hz, its config's rate; evaluations default to 100 Hz).
         body: arm build options.
         eye: eye camera placement.
         initial_qpos_noise_rad: uniform noise on the five joint angles at reset.

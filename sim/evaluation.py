@@ -237,7 +237,7 @@ def _trial_table(rows: list[dict[str, Any]]) -> analysis.TrialTable:
     )  # fmt: skip
 
 
-def _fit_fitts(table: analysis.TrialTable, rows: Any) -> tuple[analysis.FittsFit | None, dict[str, Any]]:
+def _fit_fitts(table: analysis.TrialTable, rows: slice | np.ndarray) -> tuple[analysis.FittsFit | None, dict[str, Any]]:
     """The Fitts fit of the trials ``rows`` selects, and its summary entry (the reason when it cannot be fitted)."""
     try:
         fit = analysis.fit_fitts(table.distance_m[rows], table.width_m[rows], table.movement_time_s[rows],
