@@ -6,8 +6,10 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
+from fastapi.exceptions import RequestValidationError
 
 from backend.api.deps import AppContext
+from backend.api.errors import validation_error
 from backend.api.limits import MULTIPART_OVERHEAD_BYTES, BodySizeLimit
 from backend.api.router import api_router
 from backend.api.routes import health, replay
@@ -46,6 +48,7 @@ def create_app(settings: Settings) -> FastAPI:
         openapi_url="/openapi.json",
         lifespan=lifespan,
     )
+    app.add_exception_handler(RequestValidationError, validation_error)
     app.state.context = context
     app.state.queue = queue
     app.state.replays = replays

@@ -60,7 +60,7 @@ _SHIPPED_USER = re.compile(r"shipped:[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 class TrainJobIn(BaseModel):
     """Train a simulated user."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     kind: Literal[JobKind.TRAIN]
     task: dict[str, Any] = Field(
@@ -135,7 +135,7 @@ class PointingParamsIn(BaseModel):
 class EvaluateTaskIn(BaseModel):
     """What to evaluate and how (as `simuser evaluate` takes it)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     user: str = Field(
         description="'shipped:<name>' for a user shipped with simuser, or the id of your succeeded training job.",
@@ -186,7 +186,7 @@ class EvaluateTaskIn(BaseModel):
 class EvaluateJobIn(BaseModel):
     """Evaluate a trained user: trials, trajectories, summary and plots."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     kind: Literal[JobKind.EVALUATE]
     task: EvaluateTaskIn

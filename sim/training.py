@@ -324,11 +324,14 @@ def _wrap(vec: VecEnv, config: RunConfig) -> VecNormalize:
 CONSTANT_VARIANCE = 1e-6
 
 
-def _initialise_from(model: PPO, env: VecNormalize, source: str, partial: bool = False) -> None:
-    """Copy a trained user's policy weights and observation statistics into a fresh model."""
+def _initialise_from(
+    model: PPO, env: VecNormalize, source: str, partial: bool = False, folder: Path | None = None
+) -> None:
+    """Copy a trained user's policy weights and observation statistics into a fresh model: the user
+    ``source`` names, found in ``folder`` when the caller resolved the name itself."""
     from sim.evaluation import load_user  # evaluation imports this module
 
-    user = load_user(source)
+    user = load_user(folder or source)
     if partial:
         _transfer(model, env, user, source)
         return
@@ -428,8 +431,12 @@ def train(
     hooks: list[ProgressHook] | None = None,
     stop: threading.Event | None = None,
     threads: int | None = None,
+    init_folder: Path | None = None,
 ) -> TrainResult:
     """Train (or, with ``resume``, continue from the last checkpoint) until ``total_steps``.
+
+    ``init_folder`` is where the user ``training.init_from`` names lies, for callers that name users
+    by reference (the platform's ``shipped:<name>`` or a job id); the config keeps the reference.
 
     ``threads`` bounds the CPU threads of the physics and of PyTorch (default: the cores this
     process may run on). Trainings that share a machine should split its cores: two trainings
@@ -470,7 +477,7 @@ def train(
         env = _wrap(vec, config)
         model = make_model(config, env, run_dir)
         if config.training.init_from:
-            _initialise_from(model, env, config.training.init_from, config.training.init_partial)
+            _initialise_from(model, env, config.training.init_from, config.training.init_partial, init_folder)
     callback = TrainingCallback(config, run_dir, list(hooks or []), stop)
     start = time.perf_counter()
     remaining = config.training.total_steps - model.num_timesteps

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 from enum import StrEnum
@@ -54,6 +55,16 @@ def one_line(error: BaseException) -> str:
     text = str(error).strip().splitlines()
     message = text[0] if text else type(error).__name__
     return message[:_MAX_ERROR_CHARS]
+
+
+#: An absolute path of two or more parts, as error messages of libraries quote them.
+_ABSOLUTE_PATH = re.compile(r"(?<![\w.:/])(?:/[^\s/'\"():,;]+){2,}/?")
+
+
+def without_paths(message: str) -> str:
+    """``message`` with every absolute path cut to its last part: a job's error is shown to its owner, and must
+    not tell them where anything lives on the server or which files exist there."""
+    return _ABSOLUTE_PATH.sub(lambda match: match.group(0).rstrip("/").rsplit("/", 1)[-1], message)
 
 
 def json_safe(value: Any) -> Any:

@@ -29,7 +29,7 @@ from sim.evaluation import SHIPPED_USERS, evaluate, shipped_users
 from sim.training import Progress, latest_checkpoint, train
 from worker.app import RUN_JOB, WorkerApp
 from worker.files import JobFiles
-from worker.jobs import Claim, Standing, claim_job, fail_if_running, finish, heartbeat, one_line
+from worker.jobs import Claim, Standing, claim_job, fail_if_running, finish, heartbeat, one_line, without_paths
 
 logger = logging.getLogger(__name__)
 
@@ -143,7 +143,7 @@ def run_job(self: JobTask, job_id: str) -> None:
     with Heartbeat(sessions, claim, app.settings.job_heartbeat_s) as beat:
         try:
             if claim.kind == JobKind.TRAIN:
-                _train(claim, files, beat)
+                _train(claim, files, beat, sessions, app.settings.artifacts_dir)
             else:
                 _evaluate(claim, files, beat, sessions, app.settings.artifacts_dir)
         except _Stopped:
@@ -151,10 +151,10 @@ def run_job(self: JobTask, job_id: str) -> None:
         except SoftTimeLimitExceeded:
             status, error = JobStatus.FAILED, f"ran past the soft time limit of {soft_limit_s:g} s"
         except (ConfigError, JobError) as raised:
-            status, error = JobStatus.FAILED, one_line(raised)
+            status, error = JobStatus.FAILED, without_paths(one_line(raised))
         except Exception as raised:
             logger.exception("job %s failed", claim.job_id)
-            status, error = JobStatus.FAILED, f"{type(raised).__name__}: {one_line(raised)}"
+            status, error = JobStatus.FAILED, without_paths(f"{type(raised).__name__}: {one_line(raised)}")
     if beat.standing is Standing.LOST:
         logger.warning("job %s was requeued while this worker ran it; leaving it to the new start", claim.job_id)
         return
@@ -163,16 +163,34 @@ def run_job(self: JobTask, job_id: str) -> None:
     logger.info("job %s ended %s%s", claim.job_id, ended, f": {error}" if error else "")
 
 
-def _train(claim: Claim, files: JobFiles, beat: Heartbeat) -> None:
+def _train(
+    claim: Claim, files: JobFiles, beat: Heartbeat, sessions: sessionmaker[Session], artifacts_dir: Path
+) -> None:
     """Train into the job's run folder, resuming from its last checkpoint when an earlier start left one."""
     config = from_mapping(RunConfig, claim.config)
+    params = [config.task_params, *(point.task_params for point in config.curriculum)]
+    if any(key.endswith("_path") for mapping in params for key in mapping):
+        raise JobError("a training job names devices by id, never by a server path")
+    # The job names its starting user by reference; only here does it become a folder, checked for ownership.
+    start = (
+        _user_folder(config.training.init_from, claim.owner_id, sessions, artifacts_dir)
+        if config.training.init_from
+        else None
+    )
     checkpoint = latest_checkpoint(files.run_dir)
     if checkpoint is None and files.run_dir.exists():
         # An earlier start died before its first checkpoint: nothing to keep.
         shutil.rmtree(files.run_dir)
     resumed_from = checkpoint[0] if checkpoint is not None else None
     beat.record(steps_done=resumed_from or 0, total_steps=config.training.total_steps, resumed_from_step=resumed_from)
-    result = train(config, files.run_dir, resume=checkpoint is not None, hooks=[beat.record_training], stop=beat.stop)
+    result = train(
+        config,
+        files.run_dir,
+        resume=checkpoint is not None,
+        hooks=[beat.record_training],
+        stop=beat.stop,
+        init_folder=start,
+    )
     beat.record(steps_done=result.steps_done)
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import signal
 import subprocess
@@ -16,6 +17,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+from uuid import UUID
 
 from celery import Celery
 from sqlalchemy import func, select, update
@@ -107,30 +109,83 @@ def check_train_config(task: dict[str, Any], *, timeout_s: float) -> dict[str, A
     return resolved
 
 
+#: Config keys so named would name a file or folder on the server; the API names resources by id instead.
+PATH_KEY_SUFFIXES = ("_path", "_dir", "_file", "_folder")
+
+
+def request_problems(value: Any, where: str = "task") -> list[str]:
+    """What a request's config may not hold, one line each: numbers that are not finite, and keys that name
+    a server file (``*_path`` and the like) anywhere in its tables and arrays."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return [f"{where} must be a finite number, not {value}"]
+    if isinstance(value, dict):
+        problems = []
+        for key, item in value.items():
+            if isinstance(key, str) and key.endswith(PATH_KEY_SUFFIXES):
+                problems.append(
+                    f"{where}.{key}: the API takes no server paths; name a device by its id "
+                    "(an evaluation's task.device.id) and a starting user as 'shipped:<name>' or a training job's id"
+                )
+            else:
+                problems.extend(request_problems(item, f"{where}.{key}"))
+        return problems
+    if isinstance(value, list):
+        return [problem for i, item in enumerate(value) for problem in request_problems(item, f"{where}[{i}]")]
+    return []
+
+
+def check_start(session: Session, owner_id: int, init_from: object) -> None:
+    """A training's ``training.init_from`` must name a shipped user (``shipped:<name>``) or one of the owner's
+    succeeded training jobs (its id), never a folder; the worker finds the folder."""
+    if init_from in (None, ""):
+        return
+    if isinstance(init_from, str) and init_from.startswith(trained_users.SHIPPED_PREFIX):
+        _shipped_user_task(init_from, field="training.init_from")
+        return
+    try:
+        job_id = str(UUID(str(init_from)))
+    except ValueError:
+        raise JobRejected(
+            "training.init_from: name a shipped user as 'shipped:<name>' or one of your succeeded training jobs by "
+            "its id, never a folder"
+        ) from None
+    _succeeded_training(session, owner_id, job_id)
+
+
 def submit_train_job(
     session: Session, queue: Celery, *, owner_id: int, task: dict[str, Any], check_timeout_s: float
 ) -> Job:
     """Check a training config, store the job with the resolved config, commit, then enqueue it."""
+    problems = request_problems(task)
+    if problems:
+        raise JobRejected("; ".join(problems[:3]))
+    training = task.get("training")
+    check_start(session, owner_id, training.get("init_from") if isinstance(training, dict) else None)
     config = check_train_config(task, timeout_s=check_timeout_s)
     return _submit(session, queue, Job(owner_id=owner_id, kind=JobKind.TRAIN.value, config=config))
+
+
+def _succeeded_training(session: Session, owner_id: int, job_id: str) -> Job:
+    """The owner's succeeded training job ``job_id``; another user's job reads as missing."""
+    source = session.get(Job, job_id)
+    if source is None or source.owner_id != owner_id or source.kind != JobKind.TRAIN:
+        raise JobRejected(f"no training job {job_id} in your account")
+    if source.status != JobStatus.SUCCEEDED:
+        raise JobRejected(f"training job {job_id} is {source.status}; use it once it has succeeded")
+    return source
 
 
 def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task: EvaluateTaskIn) -> Job:
     """Store an evaluation of a shipped user or of one of the owner's succeeded training jobs, then enqueue it."""
     source_id = task.training_job_id
     if source_id is not None:
-        source = session.get(Job, source_id)
-        if source is None or source.owner_id != owner_id or source.kind != JobKind.TRAIN:
-            raise JobRejected(f"no training job {source_id} in your account")
-        if source.status != JobStatus.SUCCEEDED:
-            raise JobRejected(f"training job {source_id} is {source.status}; evaluate it once it has succeeded")
-        user_task: str | None = str(source.config.get("task", "pointing"))
+        user_task = str(_succeeded_training(session, owner_id, source_id).config.get("task", "pointing"))
     else:
-        user_task = _shipped_user_task(task.user)
+        user_task = _shipped_user_task(task.user, field="task.user")
     changed_params = task.task_params.model_dump(mode="json", exclude_none=True)
     pointing_only = [name for name in ("variant", "device") if getattr(task, name) is not None]
     pointing_only += ["task_params"] if changed_params else []
-    if user_task not in (None, "pointing") and pointing_only:
+    if user_task != "pointing" and pointing_only:
         raise JobRejected(
             f"{task.user} is a {user_task} user; {', '.join(pointing_only)} apply to pointing users only: "
             "leave them out to evaluate it on its own task"
@@ -146,11 +201,16 @@ def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task:
     return _submit(session, queue, job)
 
 
-def _shipped_user_task(user: str) -> str | None:
-    """The task a shipped user was trained for; None for a name not shipped (the worker fails that job)."""
+def _shipped_user_task(user: str, *, field: str) -> str:
+    """The task the shipped user ``shipped:<name>`` was trained for; `JobRejected` listing them if none is
+    shipped so."""
     name = user.removeprefix(trained_users.SHIPPED_PREFIX)
-    shipped = trained_users.shipped_user(trained_users.shipped_users_dir(), name)
-    return None if shipped is None else str(shipped.config.get("task", "pointing"))
+    folder = trained_users.shipped_users_dir()
+    shipped = trained_users.shipped_user(folder, name) if trained_users.SHIPPED_NAME.fullmatch(name) else None
+    if shipped is None:
+        listed = ", ".join(user.id for user in trained_users.shipped_users(folder)) or "none are installed"
+        raise JobRejected(f"{field}: no shipped user {name!r}; shipped users: {listed}")
+    return str(shipped.config.get("task", "pointing"))
 
 
 def _check_device_targets(session: Session, owner_id: int, device_id: str, task: EvaluateTaskIn) -> None:

@@ -7,6 +7,7 @@ Shipped users are found as folders of ``sim/users`` holding a ``config.toml``, l
 from __future__ import annotations
 
 import importlib.util
+import re
 import tomllib
 from dataclasses import dataclass
 from datetime import datetime
@@ -20,6 +21,8 @@ from backend.models import Job, JobKind, JobStatus
 
 #: How an evaluation task names a shipped user: ``shipped:<folder name>``.
 SHIPPED_PREFIX = "shipped:"
+#: A shipped user's folder name: never a path.
+SHIPPED_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 #: The file that makes a folder of ``sim/users`` a shipped user.
 SHIPPED_CONFIG = "config.toml"
 #: The user evaluations take when the designer trained none; listed first.

@@ -173,6 +173,16 @@ def test_nobody_else_opens_or_guesses_a_replay(stack: ReplayStack) -> None:
 
 
 @pytest.mark.slow
+def test_a_control_character_in_a_replay_path_is_404(stack: ReplayStack) -> None:
+    url = stack.open(stack.alice, stack.add_job("alice"))
+    with stack.server.client() as anonymous:
+        for path in ("index.html%00.png", "%0d%0aSet-Cookie:%20x=1", "a%7f"):
+            response = anonymous.get(f"{url}{path}")
+            assert response.status_code == 404, (path, response.text)
+        assert anonymous.get(url).status_code == 200
+
+
+@pytest.mark.slow
 def test_only_a_succeeded_evaluation_with_results_has_a_replay(stack: ReplayStack) -> None:
     training = stack.add_job("alice", kind=JobKind.TRAIN)
     running = stack.add_job("alice", status=JobStatus.RUNNING)

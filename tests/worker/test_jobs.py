@@ -161,19 +161,49 @@ def test_evaluation_of_an_unknown_training_job_is_refused(stack: Stack) -> None:
     assert response.json()["detail"] == f"no training job {job_id} in your account"
 
 
-def test_unknown_shipped_user_fails_the_job_and_its_results_answer_409(stack: Stack, trained: dict[str, Any]) -> None:
-    job = stack.submit(stack.alice, "evaluate", {"user": "shipped:nonesuch", "episodes": 1})
-    failed = stack.wait_until_finished(stack.alice, job["id"])
-    assert failed["status"] == "failed" and failed["attempts"] == 1
-    assert failed["error"].startswith("no shipped user 'nonesuch'; shipped users: ")
+def test_an_unknown_shipped_user_is_refused_at_once(stack: Stack) -> None:
     with stack.server.client(stack.alice) as client:
+        response = client.post("/api/v1/jobs", json={"kind": "evaluate", "task": {"user": "shipped:nonesuch"}})
+    assert response.status_code == 422
+    assert response.json()["detail"].startswith("task.user: no shipped user 'nonesuch'; shipped users: shipped:")
+
+
+@pytest.mark.slow
+def test_a_user_whose_files_are_gone_fails_its_evaluation_without_server_paths(
+    stack: Stack, trained: dict[str, Any]
+) -> None:
+    lost = succeeded(stack, stack.bob, stack.submit(stack.bob, "train", TINY_TRAINING))
+    run_dir = stack.run_dir(lost["id"])
+    for path in [*run_dir.glob("*.zip"), *run_dir.glob("checkpoints/*")]:
+        path.unlink()
+    job = stack.submit(stack.bob, "evaluate", {"user": lost["id"], **TINY_EVALUATION})
+    failed = stack.wait_until_finished(stack.bob, job["id"])
+    assert failed["status"] == "failed" and failed["attempts"] == 1
+    assert failed["error"] == "run holds neither policy.zip nor a checkpoint in checkpoints/"
+    with stack.server.client(stack.bob) as client:
         results = client.get(f"/api/v1/jobs/{job['id']}/summary")
-        of_training = client.get(f"/api/v1/jobs/{trained['id']}/trials.csv")
+        of_training = client.get(f"/api/v1/jobs/{lost['id']}/trials.csv")
         cancel_finished = client.post(f"/api/v1/jobs/{job['id']}/cancel")
     assert results.status_code == 409
-    assert results.json()["detail"].startswith(f"job {job['id']} is failed (no shipped user 'nonesuch';")
+    assert (
+        results.json()["detail"]
+        == f"job {job['id']} is failed ({failed['error']}); its results exist once it has succeeded"
+    )
     assert of_training.status_code == 404 and "is a training job" in of_training.json()["detail"]
     assert cancel_finished.status_code == 409 and "has failed already" in cancel_finished.json()["detail"]
+
+
+@pytest.mark.slow
+def test_a_training_starts_from_its_owners_training_job_and_no_one_elses(stack: Stack, trained: dict[str, Any]) -> None:
+    start = {**TINY_TRAINING, "training": {**TINY_TRAINING["training"], "init_from": trained["id"]}}
+    with stack.server.client(stack.bob) as client:
+        refused = client.post("/api/v1/jobs", json={"kind": "train", "task": start})
+    assert refused.status_code == 422 and refused.json()["detail"] == f"no training job {trained['id']} in your account"
+    continued = succeeded(stack, stack.alice, stack.submit(stack.alice, "train", start))
+    # The job and its run folder keep the reference; the folder it stands for is the worker's business.
+    assert continued["config"]["training"]["init_from"] == trained["id"]
+    written = (stack.run_dir(continued["id"]) / "config.toml").read_text()
+    assert f'init_from = "{trained["id"]}"' in written and str(stack.server.data_dir) not in written
 
 
 def test_another_users_job_is_not_found(stack: Stack, trained: dict[str, Any]) -> None:

@@ -110,6 +110,8 @@ async def replay_without_slash(token: str, request: Request) -> RedirectResponse
 async def replay_page(token: str, path: str, request: Request) -> Response:
     """A file of the viewer's web client (``/`` is its page), as the viewer serves it."""
     viewer = _viewer(request, token)
+    if any(ord(character) < 0x20 or character == "\x7f" for character in path):
+        raise HTTPException(status.HTTP_404_NOT_FOUND, "no such file in the replay viewer")
     headers = {"Accept-Encoding": request.headers.get("accept-encoding", "identity")}
     try:
         async with (

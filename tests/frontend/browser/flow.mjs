@@ -415,7 +415,7 @@ async function startAndCancelTraining(page) {
   await page.waitForURL(/#\/jobs\/[0-9a-f-]{36}$/);
   const jobId = page.url().split('/').pop();
   const { config } = await apiGet(`/jobs/${jobId}`);
-  check(config.training.init_from === 'pointing' && config.training.total_steps === 4096, `training config ${JSON.stringify(config.training)}`);
+  check(config.training.init_from === 'shipped:pointing' && config.training.total_steps === 4096, `training config ${JSON.stringify(config.training)}`);
   check(config.task_params.variant === 'iso' && config.curriculum.length === 0, `task ${JSON.stringify(config.task_params)}, curriculum ${JSON.stringify(config.curriculum)}`);
   check(config.perception.target === true, "the shipped user's perception was not kept");
   await page.getByRole('button', { name: 'Cancel job' }).click();

@@ -98,8 +98,8 @@ describe('jobProgress', () => {
 test('describeJob says what a job runs', () => {
   const evaluation = { kind: 'evaluate', config: { user: 'shipped:pointing', episodes: 2, variant: 'device', device: { id: DEVICE_ID } } };
   assert.equal(describeJob(evaluation), 'evaluate shipped:pointing: 2 episodes, device targets, on a device');
-  const training = { kind: 'train', config: { task: 'pointing', training: { total_steps: 200000, init_from: 'pointing' } } };
-  assert.equal(describeJob(training), 'train pointing from pointing: 200,000 steps');
+  const training = { kind: 'train', config: { task: 'pointing', training: { total_steps: 200000, init_from: 'shipped:pointing' } } };
+  assert.equal(describeJob(training), 'train pointing from shipped:pointing: 200,000 steps');
 });
 
 test('format', () => {

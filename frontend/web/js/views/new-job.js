@@ -253,7 +253,7 @@ function buildForm({ users, devices, query }) {
       training: { ...(base?.training ?? {}), total_steps: totalSteps.valueAsNumber },
     };
     if (base) {
-      task.training.init_from = startSelect.value.replace(/^shipped:/, '');
+      task.training.init_from = startSelect.value;
       delete task.curriculum;
     }
     return { kind: 'train', task };

@@ -1,0 +1,131 @@
+"""Ownership and the no-paths rule at the service layer, on a real database (SQLite and PostgreSQL), without HTTP.
+
+A job names every resource by id (devices by device id, starting users as ``shipped:<name>`` or a training
+job's id) and may use only its owner's; another user's answers as missing, and no message holds a server path.
+"""
+
+from __future__ import annotations
+
+import math
+import uuid
+from typing import Any
+
+import pytest
+from celery import Celery
+from sqlalchemy.orm import Session
+
+from backend.models import Device, Job, JobKind, JobStatus
+from backend.schemas import DevicePlacementIn, EvaluateTaskIn
+from backend.services.jobs import JobRejected, request_problems, submit_evaluate_job, submit_train_job
+from backend.services.trained_users import trained_users
+from backend.services.users import create_user
+from tests.backend.conftest import REPO_ROOT
+
+#: A queue no rejected job reaches; a job that got through would fail on it.
+UNUSED_QUEUE = Celery("unused", broker="memory://")
+
+
+@pytest.fixture
+def owners(session: Session) -> dict[str, Any]:
+    """Alice with a succeeded training job and a device; bob with nothing."""
+    # The PostgreSQL database lives for the whole test session: names of this test only.
+    tag = uuid.uuid4().hex[:8]
+    alice, bob = create_user(session, f"alice-{tag}").user, create_user(session, f"bob-{tag}").user
+    trained = Job(owner_id=alice.id, kind=JobKind.TRAIN.value, status=JobStatus.SUCCEEDED.value, config={})
+    device = Device(
+        owner_id=alice.id,
+        name="panel",
+        filename="panel.xml",
+        storage_key=f"devices/{uuid.uuid4().hex}.xml",
+        summary={"sites": ["target_a"]},
+        size_bytes=100,
+    )
+    session.add_all([trained, device])
+    session.commit()
+    return {"alice": alice.id, "bob": bob.id, "trained": trained.id, "device": device.id}
+
+
+def _train(session: Session, owner_id: int, task: dict[str, Any]) -> Job:
+    return submit_train_job(session, UNUSED_QUEUE, owner_id=owner_id, task=task, check_timeout_s=60)
+
+
+def test_another_users_training_job_is_no_starting_point(session: Session, owners: dict[str, Any]) -> None:
+    with pytest.raises(JobRejected, match=f"^no training job {owners['trained']} in your account$"):
+        _train(session, owners["bob"], {"training": {"init_from": owners["trained"]}})
+
+
+def test_another_users_trained_user_cannot_be_evaluated_or_listed(session: Session, owners: dict[str, Any]) -> None:
+    task = EvaluateTaskIn(user=owners["trained"])
+    with pytest.raises(JobRejected, match=f"^no training job {owners['trained']} in your account$"):
+        submit_evaluate_job(session, UNUSED_QUEUE, owner_id=owners["bob"], task=task)
+    listed = [user.id for user in trained_users(session, owners["bob"], REPO_ROOT / "sim" / "users")]
+    assert owners["trained"] not in listed and "shipped:pointing" in listed
+
+
+def test_another_users_device_is_refused(session: Session, owners: dict[str, Any]) -> None:
+    task = EvaluateTaskIn(user="shipped:pointing", device=DevicePlacementIn(id=owners["device"]))
+    with pytest.raises(JobRejected, match=f"^no device {owners['device']} in your account"):
+        submit_evaluate_job(session, UNUSED_QUEUE, owner_id=owners["bob"], task=task)
+
+
+@pytest.mark.parametrize(
+    ("task", "named"),
+    [
+        (
+            {"task_params": {"device_path": "/srv/data/artifacts/jobs/x/results/device.xml"}},
+            "task.task_params.device_path",
+        ),
+        (
+            {"curriculum": [{"step": 0, "task_params": {"device_path": "/etc/passwd"}}]},
+            "task.curriculum[0].task_params",
+        ),
+        ({"training": {"run_dir": "/tmp"}}, "task.training.run_dir"),
+    ],
+)
+def test_a_path_field_is_refused_without_echoing_the_path(
+    session: Session, owners: dict[str, Any], task: dict[str, Any], named: str
+) -> None:
+    with pytest.raises(JobRejected) as refused:
+        _train(session, owners["bob"], task)
+    message = str(refused.value)
+    assert named in message and "the API takes no server paths" in message
+    assert "/srv" not in message and "/etc" not in message and "/tmp" not in message
+
+
+@pytest.mark.parametrize("init_from", ["/srv/data/artifacts/jobs/x/run", "runs/drive3", "pointing", "../pointing"])
+def test_a_starting_user_named_by_folder_is_refused(session: Session, owners: dict[str, Any], init_from: str) -> None:
+    with pytest.raises(JobRejected, match=r"name a shipped user as 'shipped:<name>' or one of your succeeded"):
+        _train(session, owners["alice"], {"training": {"init_from": init_from}})
+
+
+@pytest.mark.parametrize("user", ["shipped:nobody", "shipped:../pointing"])
+def test_an_unknown_shipped_user_is_refused_with_the_shipped_ones(
+    session: Session, owners: dict[str, Any], user: str
+) -> None:
+    with pytest.raises(
+        JobRejected, match=r"^training.init_from: no shipped user .*; shipped users: shipped:pointing, "
+    ):
+        _train(session, owners["alice"], {"training": {"init_from": user}})
+
+
+def test_an_unknown_shipped_user_is_not_evaluated(session: Session, owners: dict[str, Any]) -> None:
+    task = EvaluateTaskIn(user="shipped:nobody")
+    with pytest.raises(JobRejected, match=r"^task.user: no shipped user 'nobody'; shipped users: shipped:pointing, "):
+        submit_evaluate_job(session, UNUSED_QUEUE, owner_id=owners["alice"], task=task)
+
+
+def test_a_training_not_yet_succeeded_is_no_starting_point(session: Session, owners: dict[str, Any]) -> None:
+    running = Job(owner_id=owners["alice"], kind=JobKind.TRAIN.value, status=JobStatus.RUNNING.value, config={})
+    session.add(running)
+    session.commit()
+    with pytest.raises(JobRejected, match=f"^training job {running.id} is running; use it once it has succeeded$"):
+        _train(session, owners["alice"], {"training": {"init_from": running.id}})
+
+
+def test_numbers_that_are_not_finite_are_named() -> None:
+    task = {"ppo": {"learning_rate": math.nan}, "curriculum": [{"step": 0, "task_params": {"dwell_time_s": math.inf}}]}
+    assert request_problems(task) == [
+        "task.ppo.learning_rate must be a finite number, not nan",
+        "task.curriculum[0].task_params.dwell_time_s must be a finite number, not inf",
+    ]
+    assert request_problems({"ppo": {"learning_rate": 1e-4}, "task": "pointing", "tags": [1, 2.5]}) == []
