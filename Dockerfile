@@ -10,6 +10,7 @@ WORKDIR /app
 RUN pip install --no-cache-dir torch==2.13.0
 COPY pyproject.toml README.md ./
 COPY sim ./sim
+COPY core ./core
 COPY backend ./backend
 COPY worker ./worker
 COPY simuser ./simuser

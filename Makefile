@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml scripts/setup.sh tests/frontend/browser/package-lock.js
 lint: setup
 	$(PYTHON) -m ruff check .
 	$(PYTHON) -m ruff format --check .
-	$(PYTHON) -m mypy sim backend worker simuser frontend
+	$(PYTHON) -m mypy sim core backend worker simuser frontend
 
 test: lint
 	$(PYTHON) -m pytest

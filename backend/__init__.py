@@ -1,4 +1,4 @@
-"""simuser's web backend: REST API, auth, database, migrations and artifact storage.
+"""simuser's web backend: REST API, schemas, auth and services, on the shared `core`.
 
 Nothing here imports MuJoCo or torch: uploaded devices are validated by ``python -m sim.devices`` in a child
 process.

@@ -11,12 +11,12 @@ from backend.api.deps import AppContext
 from backend.api.limits import MULTIPART_OVERHEAD_BYTES, BodySizeLimit
 from backend.api.router import api_router
 from backend.api.routes import health, replay
-from backend.db import create_db_engine, create_session_factory
 from backend.services.devices import upload_limit_message
 from backend.services.replay import ReplayManager
-from backend.settings import Settings
-from backend.storage import ArtifactStore
 from backend.web import WEB_DIR, WebFiles
+from core.db import create_db_engine, create_session_factory
+from core.settings import Settings
+from core.storage import ArtifactStore
 from worker.app import create_celery
 
 

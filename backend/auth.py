@@ -8,7 +8,7 @@ import secrets
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.models import ApiToken, User
+from core.models import ApiToken, User
 
 #: Characters of a token kept in clear, so that a user can tell their tokens apart.
 TOKEN_PREFIX_LENGTH = 8

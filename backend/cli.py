@@ -8,9 +8,9 @@ from collections.abc import Sequence
 
 from sqlalchemy.exc import OperationalError
 
-from backend.db import create_db_engine, create_session_factory, upgrade_database
 from backend.services.users import InvalidUserName, UserNameTaken, create_user
-from backend.settings import Settings, SettingsError, load_settings
+from core.db import create_db_engine, create_session_factory, upgrade_database
+from core.settings import Settings, SettingsError, load_settings
 
 #: The address `serve` listens on; expose it through a reverse proxy, not directly.
 

@@ -10,7 +10,7 @@ from uuid import UUID
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from backend.models import JobKind, JobStatus
+from core.models import JobKind, JobStatus
 
 
 class ErrorOut(BaseModel):

@@ -24,10 +24,10 @@ import httpx
 from local_stack import free_port, running_server, stack_env
 from sqlalchemy import make_url
 
-from backend.db import create_db_engine, create_session_factory, upgrade_database
-from backend.models import Job, JobKind, JobStatus
 from backend.services.users import create_user
-from backend.settings import Settings
+from core.db import create_db_engine, create_session_factory, upgrade_database
+from core.models import Job, JobKind, JobStatus
+from core.settings import Settings
 
 #: Query parameters of each scenario, by name.
 SCENARIOS: dict[str, dict[str, str]] = {

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sys
 
-from backend.settings import SettingsError, load_settings
+from core.settings import SettingsError, load_settings
 from worker.app import create_celery
 from worker.recovery import LostJobSweeper
 

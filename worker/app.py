@@ -16,8 +16,8 @@ from kombu import Queue
 from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
-from backend.db import create_db_engine, create_session_factory
-from backend.settings import WORKER_QUEUE_NAMES, Settings
+from core.db import create_db_engine, create_session_factory
+from core.settings import WORKER_QUEUE_NAMES, Settings
 
 #: The one task: run the job with this id.
 RUN_JOB = "worker.run_job"

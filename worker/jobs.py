@@ -17,7 +17,7 @@ from typing import Any, cast
 from sqlalchemy import ColumnElement, CursorResult, select, update
 from sqlalchemy.orm import Session
 
-from backend.models import Job, JobStatus, utc_now
+from core.models import Job, JobStatus, utc_now
 
 logger = logging.getLogger(__name__)
 

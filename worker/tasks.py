@@ -21,9 +21,9 @@ from celery.exceptions import SoftTimeLimitExceeded, TimeLimitExceeded
 from sqlalchemy.exc import OperationalError, SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
-from backend.models import Device, Job, JobKind, JobStatus
 from backend.services.devices import PREVIEW_SUFFIX
-from backend.storage import ArtifactStore
+from core.models import Device, Job, JobKind, JobStatus
+from core.storage import ArtifactStore
 from sim.config import ConfigError, RunConfig, from_mapping
 from sim.evaluation import SHIPPED_USERS, evaluate, shipped_users
 from sim.training import Progress, latest_checkpoint, train

@@ -12,9 +12,9 @@ from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.auth import user_for_token
-from backend.models import User
-from backend.settings import Settings
-from backend.storage import ArtifactStore
+from core.models import User
+from core.settings import Settings
+from core.storage import ArtifactStore
 
 #: Appended to every 401, so that a client learns how to get in.
 TOKEN_HINT = "send 'Authorization: Bearer <token>'; create a user and token with `python -m backend users create NAME`"

@@ -15,9 +15,9 @@ from pydantic import ValidationError
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.models import Device
 from backend.schemas import DeviceSummary
-from backend.storage import ArtifactKind, ArtifactStore
+from core.models import Device
+from core.storage import ArtifactKind, ArtifactStore
 
 logger = logging.getLogger(__name__)
 

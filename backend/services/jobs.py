@@ -21,10 +21,10 @@ from celery import Celery
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
-from backend.models import Device, Job, JobKind, JobStatus, utc_now
 from backend.schemas import EvaluateTaskIn, JobState
 from backend.services import trained_users
 from backend.services.devices import CHECKER_ERROR_PREFIX
+from core.models import Device, Job, JobKind, JobStatus, utc_now
 from worker.app import enqueue_job
 from worker.files import REPORT_HTML, REPORT_PDF, SUMMARY, TRAJECTORIES, TRIALS, JobFiles
 

@@ -22,9 +22,9 @@ from pathlib import Path
 
 from sqlalchemy.orm import Session
 
-from backend.models import JobKind, JobStatus
 from backend.services.jobs import get_job
-from backend.settings import Settings
+from core.models import JobKind, JobStatus
+from core.settings import Settings
 from frontend.viewer import READY_PREFIX, VIEWER_MODULE
 from worker.files import TRAJECTORIES, JobFiles
 

@@ -16,7 +16,7 @@ from typing import Any, Literal
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.models import Job, JobKind, JobStatus
+from core.models import Job, JobKind, JobStatus
 
 #: How an evaluation task names a shipped user: ``shipped:<folder name>``.
 SHIPPED_PREFIX = "shipped:"

@@ -19,8 +19,8 @@ import pytest
 from psycopg import sql
 from sqlalchemy.orm import Session
 
-from backend.db import create_db_engine, create_session_factory, upgrade_database
-from backend.settings import Settings
+from core.db import create_db_engine, create_session_factory, upgrade_database
+from core.settings import Settings
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 POSTGRES_HOST, POSTGRES_PORT, POSTGRES_DATABASE = "127.0.0.1", 5432, "test"

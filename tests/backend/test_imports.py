@@ -12,7 +12,7 @@ PROBE = """
 import sys
 from backend.app import create_app
 from backend.cli import main
-from backend.settings import Settings
+from core.settings import Settings
 create_app(Settings(simuser_data_dir=sys.argv[1]))
 print(sorted(name for name in ("mujoco", "torch") if name in sys.modules))
 """

@@ -7,7 +7,6 @@ from alembic import command
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from backend.db import alembic_config, upgrade_database
 from backend.services.devices import (
     DeviceCheckFailed,
     DeviceRejected,
@@ -17,8 +16,9 @@ from backend.services.devices import (
     upload_device,
 )
 from backend.services.users import create_user
-from backend.settings import Settings
-from backend.storage import ArtifactStore
+from core.db import alembic_config, upgrade_database
+from core.settings import Settings
+from core.storage import ArtifactStore
 from tests.backend.conftest import BUTTON_XML, UNCOMPILABLE_XML
 
 CHECK_TIMEOUT_S = 120.0

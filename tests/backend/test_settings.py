@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from backend.settings import SettingsError, load_settings
+from core.settings import SettingsError, load_settings
 
 VARIABLES = ("SIMUSER_DATA_DIR", "DATABASE_URL", "REDIS_URL", "MAX_UPLOAD_BYTES", "PORT", "DEVICE_VALIDATION_TIMEOUT_S")
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from backend.storage import ArtifactKind, ArtifactStore
+from core.storage import ArtifactKind, ArtifactStore
 
 
 def test_put_writes_the_bytes_under_a_new_key_and_delete_removes_them(tmp_path: Path) -> None:

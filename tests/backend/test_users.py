@@ -8,9 +8,9 @@ from pathlib import Path
 
 from sqlalchemy.orm import Session
 
-from backend.models import Job, JobKind, JobStatus, utc_now
 from backend.services.trained_users import shipped_users, shipped_users_dir, trained_users
 from backend.services.users import create_user
+from core.models import Job, JobKind, JobStatus, utc_now
 from tests.backend.conftest import REPO_ROOT, Server
 
 SHIPPED_DIR = REPO_ROOT / "sim" / "users"

@@ -19,9 +19,9 @@ from sqlalchemy import select
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import ClientConnection, connect
 
-from backend.db import create_db_engine, create_session_factory
-from backend.models import Job, JobKind, JobStatus, User, utc_now
-from backend.settings import Settings
+from core.db import create_db_engine, create_session_factory
+from core.models import Job, JobKind, JobStatus, User, utc_now
+from core.settings import Settings
 from tests.backend.conftest import Server, free_port, running_server, server_env
 from tests.frontend.tiny_results import write_tiny_results
 from tests.frontend.viser_messages import MODEL_MESSAGES, OVERLAY_MESSAGES, VISER_SUBPROTOCOL, read_backlog

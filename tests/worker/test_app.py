@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
-from backend.settings import Settings
+from core.settings import Settings
 from worker.app import RUN_JOB, create_celery
 
 

@@ -9,11 +9,11 @@ from pathlib import Path
 import pytest
 from sqlalchemy.orm import Session
 
-from backend.models import Job, JobKind, JobStatus, utc_now
 from backend.schemas import EvaluateTaskIn, JobOut
 from backend.services.jobs import QueueUnavailable, cancel_job, submit_evaluate_job
 from backend.services.users import create_user
-from backend.settings import Settings
+from core.models import Job, JobKind, JobStatus, utc_now
+from core.settings import Settings
 from worker.app import create_celery
 from worker.jobs import (
     Standing,

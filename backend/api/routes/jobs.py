@@ -10,7 +10,6 @@ from fastapi import APIRouter, Body, Depends, HTTPException, Path, Query, Reques
 from fastapi.responses import FileResponse
 
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep
-from backend.models import JobKind
 from backend.schemas import ErrorOut, EvaluateJobIn, JobIn, JobOut, JobPage, JobState, TrainJobIn
 from backend.services import jobs
 from backend.services.jobs import (
@@ -22,6 +21,7 @@ from backend.services.jobs import (
     ResultNotFound,
     ResultsNotReady,
 )
+from core.models import JobKind
 
 MAX_OFFSET = 2**62
 

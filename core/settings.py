@@ -1,4 +1,4 @@
-"""Server settings, read from the environment (``SIMUSER_DATA_DIR``, ``DATABASE_URL``, ...)."""
+"""Settings of the API, the workers and the CLI, from the environment (``SIMUSER_DATA_DIR``, ``DATABASE_URL``, ...)."""
 
 from __future__ import annotations
 
@@ -22,11 +22,11 @@ _HOUR_S = 3600.0
 
 
 class SettingsError(ValueError):
-    """The environment holds a setting the server refuses; the message is one readable line."""
+    """The environment holds a setting simuser refuses; the message is one readable line."""
 
 
 class Settings(BaseSettings):
-    """Everything the server and the CLI read from the environment, validated once at start."""
+    """Everything the server, the workers and the CLI read from the environment, validated once at start."""
 
     model_config = SettingsConfigDict(frozen=True, extra="ignore")
 

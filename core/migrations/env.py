@@ -1,13 +1,13 @@
-"""Alembic environment: migrate the database named by the settings (passed in by `backend.db.alembic_config`)."""
+"""Alembic environment: migrate the database named by the settings (passed in by `core.db.alembic_config`)."""
 
 from typing import Any, Literal
 
 from alembic import context
 from alembic.autogenerate.api import AutogenContext
 
-from backend.db import create_db_engine
-from backend.models import Base, UTCDateTime
-from backend.settings import Settings, load_settings
+from core.db import create_db_engine
+from core.models import Base, UTCDateTime
+from core.settings import Settings, load_settings
 
 
 def _render_item(type_: str, item: Any, autogen_context: AutogenContext) -> str | Literal[False]:

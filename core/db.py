@@ -10,7 +10,7 @@ from alembic.config import Config
 from sqlalchemy import Engine, create_engine, event, make_url
 from sqlalchemy.orm import Session, sessionmaker
 
-from backend.settings import Settings
+from core.settings import Settings
 
 MIGRATIONS_DIR = Path(__file__).parent / "migrations"
 
