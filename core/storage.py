@@ -13,6 +13,8 @@ from pathlib import Path
 _KEY_PATTERN = re.compile(r"(?P<kind>[a-z]+)/(?P<id>[0-9a-f]{32})")
 #: What may follow a blob's name to name a file stored beside it (a device's preview image, say).
 _SIDECAR_PATTERN = re.compile(r"(\.[a-z]+)+")
+#: A device's preview image, stored beside its blob (the API writes it, an evaluation's report shows it).
+PREVIEW_SUFFIX = ".preview.png"
 
 
 class ArtifactKind(StrEnum):

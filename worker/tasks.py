@@ -21,14 +21,13 @@ from celery.exceptions import SoftTimeLimitExceeded, TimeLimitExceeded
 from sqlalchemy.exc import OperationalError, SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
-from backend.services.devices import PREVIEW_SUFFIX
+from core.job_files import JobFiles
 from core.models import Device, Job, JobKind, JobStatus
-from core.storage import ArtifactStore
+from core.storage import PREVIEW_SUFFIX, ArtifactStore
 from sim.config import ConfigError, RunConfig, from_mapping
 from sim.evaluation import SHIPPED_USERS, evaluate, shipped_users
 from sim.training import Progress, latest_checkpoint, train
 from worker.app import RUN_JOB, WorkerApp
-from worker.files import JobFiles
 from worker.jobs import Claim, Standing, claim_job, fail_if_running, finish, heartbeat, one_line
 
 logger = logging.getLogger(__name__)

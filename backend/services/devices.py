@@ -17,7 +17,7 @@ from sqlalchemy.orm import Session
 
 from backend.schemas import DeviceSummary
 from core.models import Device
-from core.storage import ArtifactKind, ArtifactStore
+from core.storage import PREVIEW_SUFFIX, ArtifactKind, ArtifactStore
 
 logger = logging.getLogger(__name__)
 
@@ -27,8 +27,6 @@ CHECKER_ERROR_PREFIX = "simuser: error: "
 _MAX_FILENAME_BYTES = 200
 _MAX_SUFFIX_BYTES = 16
 _BINARY_UNITS = (("MiB", 1024 * 1024), ("KiB", 1024))
-#: The device's preview image, stored beside its blob.
-PREVIEW_SUFFIX = ".preview.png"
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 

@@ -24,9 +24,9 @@ from sqlalchemy.orm import Session
 from backend.schemas import EvaluateTaskIn, JobState
 from backend.services import trained_users
 from backend.services.devices import CHECKER_ERROR_PREFIX
+from core.job_files import REPORT_HTML, REPORT_PDF, SUMMARY, TRAJECTORIES, TRIALS, JobFiles
 from core.models import Device, Job, JobKind, JobStatus, utc_now
 from worker.app import enqueue_job
-from worker.files import REPORT_HTML, REPORT_PDF, SUMMARY, TRAJECTORIES, TRIALS, JobFiles
 
 logger = logging.getLogger(__name__)
 

@@ -23,10 +23,10 @@ from pathlib import Path
 from sqlalchemy.orm import Session
 
 from backend.services.jobs import get_job
+from core.job_files import TRAJECTORIES, JobFiles
 from core.models import JobKind, JobStatus
 from core.settings import Settings
 from frontend.viewer import READY_PREFIX, VIEWER_MODULE
-from worker.files import TRAJECTORIES, JobFiles
 
 logger = logging.getLogger(__name__)
 

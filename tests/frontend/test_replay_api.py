@@ -20,12 +20,12 @@ from websockets.exceptions import InvalidStatus
 from websockets.sync.client import ClientConnection, connect
 
 from core.db import create_db_engine, create_session_factory
+from core.job_files import JobFiles
 from core.models import Job, JobKind, JobStatus, User, utc_now
 from core.settings import Settings
 from tests.backend.conftest import Server, free_port, running_server, server_env
 from tests.frontend.tiny_results import write_tiny_results
 from tests.frontend.viser_messages import MODEL_MESSAGES, OVERLAY_MESSAGES, VISER_SUBPROTOCOL, read_backlog
-from worker.files import JobFiles
 
 #: Long enough that a viewer outlives the gaps between a test's requests on a busy machine.
 IDLE_S = 60
