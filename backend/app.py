@@ -15,16 +15,16 @@ from backend.services.devices import upload_limit_message
 from backend.services.replay import ReplayManager
 from backend.web import WEB_DIR, WebFiles
 from core.db import create_db_engine, create_session_factory
+from core.queue import JobQueue
 from core.settings import Settings
 from core.storage import ArtifactStore
-from worker.app import create_celery
 
 
 def create_app(settings: Settings) -> FastAPI:
     """The simuser API for ``settings``: its own engine, sessions, artifact store and job queue; OpenAPI at
     /openapi.json."""
     engine = create_db_engine(settings)
-    queue = create_celery(settings)
+    queue = JobQueue.from_settings(settings)
     context = AppContext(
         settings=settings,
         engine=engine,

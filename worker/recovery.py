@@ -15,7 +15,8 @@ from typing import Any, ClassVar
 from celery import bootsteps
 from sqlalchemy.exc import SQLAlchemyError
 
-from worker.app import WorkerApp, enqueue_job
+from core.queue import JobQueue
+from worker.app import WorkerApp
 from worker.jobs import finish_lost_cancellations, requeue_lost_jobs, unqueue
 
 logger = logging.getLogger(__name__)
@@ -45,6 +46,7 @@ def sweep_lost_jobs(app: WorkerApp) -> None:
     """One sweep: requeue silent jobs and send their messages, finish silent cancelling ones; a failure is logged
     and retried next time."""
     settings = app.settings
+    queue = JobQueue(app)
     try:
         with app.session_factory()() as session:
             job_ids = requeue_lost_jobs(
@@ -52,7 +54,7 @@ def sweep_lost_jobs(app: WorkerApp) -> None:
             )
             for job_id in job_ids:
                 try:
-                    enqueue_job(app, job_id)
+                    queue.enqueue(job_id)
                 except Exception:
                     logger.exception("could not requeue job %s; the next sweep tries again", job_id)
                     unqueue(session, job_id)

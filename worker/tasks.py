@@ -23,11 +23,12 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from core.job_files import JobFiles
 from core.models import Device, Job, JobKind, JobStatus
+from core.queue import RUN_JOB
 from core.storage import PREVIEW_SUFFIX, ArtifactStore
 from sim.config import ConfigError, RunConfig, from_mapping
 from sim.evaluation import SHIPPED_USERS, evaluate, shipped_users
 from sim.training import Progress, latest_checkpoint, train
-from worker.app import RUN_JOB, WorkerApp
+from worker.app import WorkerApp
 from worker.jobs import Claim, Standing, claim_job, fail_if_running, finish, heartbeat, one_line
 
 logger = logging.getLogger(__name__)

@@ -1,4 +1,5 @@
-"""Request dependencies, as `Annotated` aliases: the app's context, a database session and the current user."""
+"""Request dependencies, as `Annotated` aliases: the app's context, a database session, the job queue and the
+current user."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from backend.auth import user_for_token
 from core.models import User
+from core.queue import JobQueue
 from core.settings import Settings
 from core.storage import ArtifactStore
 
@@ -54,9 +56,15 @@ def get_session(context: ContextDep) -> Iterator[Session]:
         yield session
 
 
+def get_queue(request: Request) -> JobQueue:
+    """The app's job queue."""
+    return cast(JobQueue, request.app.state.queue)
+
+
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 StoreDep = Annotated[ArtifactStore, Depends(get_store)]
 SessionDep = Annotated[Session, Depends(get_session)]
+QueueDep = Annotated[JobQueue, Depends(get_queue)]
 
 _bearer = HTTPBearer(auto_error=False, description="An API token from `python -m backend users create NAME`.")
 

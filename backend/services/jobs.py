@@ -17,7 +17,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from celery import Celery
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
@@ -26,7 +25,7 @@ from backend.services import trained_users
 from backend.services.devices import CHECKER_ERROR_PREFIX
 from core.job_files import REPORT_HTML, REPORT_PDF, SUMMARY, TRAJECTORIES, TRIALS, JobFiles
 from core.models import Device, Job, JobKind, JobStatus, utc_now
-from worker.app import enqueue_job
+from core.queue import JobQueue
 
 logger = logging.getLogger(__name__)
 
@@ -108,14 +107,14 @@ def check_train_config(task: dict[str, Any], *, timeout_s: float) -> dict[str, A
 
 
 def submit_train_job(
-    session: Session, queue: Celery, *, owner_id: int, task: dict[str, Any], check_timeout_s: float
+    session: Session, queue: JobQueue, *, owner_id: int, task: dict[str, Any], check_timeout_s: float
 ) -> Job:
     """Check a training config, store the job with the resolved config, commit, then enqueue it."""
     config = check_train_config(task, timeout_s=check_timeout_s)
     return _submit(session, queue, Job(owner_id=owner_id, kind=JobKind.TRAIN.value, config=config))
 
 
-def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task: EvaluateTaskIn) -> Job:
+def submit_evaluate_job(session: Session, queue: JobQueue, *, owner_id: int, task: EvaluateTaskIn) -> Job:
     """Store an evaluation of a shipped user or of one of the owner's succeeded training jobs, then enqueue it."""
     source_id = task.training_job_id
     if source_id is not None:
@@ -174,11 +173,11 @@ def _check_device_targets(session: Session, owner_id: int, device_id: str, task:
         )
 
 
-def _submit(session: Session, queue: Celery, job: Job) -> Job:
+def _submit(session: Session, queue: JobQueue, job: Job) -> Job:
     session.add(job)
     session.commit()
     try:
-        enqueue_job(queue, job.id)
+        queue.enqueue(job.id)
     except Exception as error:
         logger.exception("could not enqueue job %s", job.id)
         job.status, job.finished_at = JobStatus.FAILED.value, utc_now()

@@ -5,8 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from pydantic import ValidationError
 
-from core.settings import SettingsError, load_settings
+from core.settings import Settings, SettingsError, load_settings
 
 VARIABLES = ("SIMUSER_DATA_DIR", "DATABASE_URL", "REDIS_URL", "MAX_UPLOAD_BYTES", "PORT", "DEVICE_VALIDATION_TIMEOUT_S")
 
@@ -55,3 +56,22 @@ def test_unsafe_values_are_refused_naming_the_variable(
         load_settings()
     assert str(raised.value).startswith(message)
     assert "\n" not in str(raised.value)
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"job_soft_time_limit_s": 10, "job_hard_time_limit_s": 10}, "JOB_HARD_TIME_LIMIT_S must be greater"),
+        ({"job_heartbeat_s": 5, "job_lost_after_s": 10}, "JOB_LOST_AFTER_S must be at least three heartbeats"),
+        ({"worker_queues": "cpu,tpu"}, "must name queues among cpu, gpu"),
+        ({"worker_queues": " , "}, "must name queues among cpu, gpu"),
+    ],
+)
+def test_unsafe_worker_settings_are_refused(tmp_path: Path, fields: dict[str, object], message: str) -> None:
+    with pytest.raises(ValidationError, match=message):
+        Settings(simuser_data_dir=tmp_path, **fields)
+
+
+def test_worker_queues_are_normalised(tmp_path: Path) -> None:
+    settings = Settings(simuser_data_dir=tmp_path, worker_queues=" gpu, cpu ,gpu")
+    assert (settings.worker_queues, settings.worker_queue_names) == ("gpu,cpu", ("gpu", "cpu"))

@@ -13,8 +13,8 @@ from backend.schemas import EvaluateTaskIn, JobOut
 from backend.services.jobs import QueueUnavailable, cancel_job, submit_evaluate_job
 from backend.services.users import create_user
 from core.models import Job, JobKind, JobStatus, utc_now
+from core.queue import JobQueue
 from core.settings import Settings
-from worker.app import create_celery
 from worker.jobs import (
     Standing,
     claim_job,
@@ -111,7 +111,7 @@ def test_json_safe_drops_non_finite_numbers() -> None:
 def test_a_job_the_queue_does_not_take_is_marked_failed(tmp_path: Path, session: Session) -> None:
     # Nothing listens on port 1.
     unreachable = Settings(simuser_data_dir=tmp_path / "data", redis_url="redis://127.0.0.1:1/0")
-    queue = create_celery(unreachable)
+    queue = JobQueue.from_settings(unreachable)
     owner_id = new_user_id(session)
     with pytest.raises(QueueUnavailable, match=r"^the job queue is unreachable"):
         submit_evaluate_job(session, queue, owner_id=owner_id, task=EvaluateTaskIn(user="shipped:pointing"))

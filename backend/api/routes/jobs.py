@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, cast
+from typing import Annotated, Any
 from uuid import UUID
 
-from celery import Celery
-from fastapi import APIRouter, Body, Depends, HTTPException, Path, Query, Request, status
+from fastapi import APIRouter, Body, HTTPException, Path, Query, status
 from fastapi.responses import FileResponse
 
-from backend.api.deps import CurrentUser, SessionDep, SettingsDep
+from backend.api.deps import CurrentUser, QueueDep, SessionDep, SettingsDep
 from backend.schemas import ErrorOut, EvaluateJobIn, JobIn, JobOut, JobPage, JobState, TrainJobIn
 from backend.services import jobs
 from backend.services.jobs import (
@@ -33,14 +32,6 @@ _RESULT_ERRORS: dict[int | str, dict[str, Any]] = {
     409: {"model": ErrorOut, "description": "The job has not succeeded (yet); the detail says where it is."},
 }
 _PLOT_NAME = r"^[A-Za-z0-9_-]{1,64}$"
-
-
-def get_queue(request: Request) -> Celery:
-    """The app's Celery app, which enqueues jobs."""
-    return cast(Celery, request.app.state.queue)
-
-
-QueueDep = Annotated[Celery, Depends(get_queue)]
 
 
 @router.post(
