@@ -1,6 +1,6 @@
 """Jobs: submitted (checked, committed, then enqueued), listed, cancelled, and their results found.
 
-A training config is checked by ``python -m worker.check_config`` in a child process, which runs `sim.config`
+A training config is checked by ``python -m sim.check_config`` in a child process, which runs `sim.config`
 (the one definition of a config) without bringing MuJoCo into the server; the job stores the resolved
 config it prints. The worker checks it again when it runs the job.
 """
@@ -71,14 +71,14 @@ class ResultNotFound(LookupError):
 
 
 def check_train_config(task: dict[str, Any], *, timeout_s: float) -> dict[str, Any]:
-    """The resolved config of ``task``, as ``python -m worker.check_config`` prints it.
+    """The resolved config of ``task``, as ``python -m sim.check_config`` prints it.
 
     Raises `JobRejected` with the checker's message for a bad config, `JobCheckFailed` when the checker
     gives no verdict within ``timeout_s``.
     """
     # Its own session, so that a timeout kills the checker together with anything it starts.
     with subprocess.Popen(
-        [sys.executable, "-m", "worker.check_config"],
+        [sys.executable, "-m", "sim.check_config"],
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

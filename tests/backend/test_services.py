@@ -8,6 +8,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from backend.services.devices import (
+    CHECKER_ERROR_PREFIX,
     DeviceCheckFailed,
     DeviceRejected,
     DeviceTooLarge,
@@ -19,6 +20,7 @@ from backend.services.users import create_user
 from core.db import alembic_config, upgrade_database
 from core.settings import Settings
 from core.storage import ArtifactStore
+from sim.check_config import ERROR_PREFIX
 from tests.backend.conftest import BUTTON_XML, UNCOMPILABLE_XML
 
 CHECK_TIMEOUT_S = 120.0
@@ -27,6 +29,11 @@ CHECK_TIMEOUT_S = 120.0
 def test_migrations_match_the_models(settings: Settings) -> None:
     upgrade_database(settings)
     command.check(alembic_config(settings))
+
+
+def test_the_services_read_rejections_with_the_prefix_the_checkers_print() -> None:
+    # The checkers run in `sim`, which the backend does not import: the prefix is written on both sides.
+    assert CHECKER_ERROR_PREFIX == ERROR_PREFIX
 
 
 def test_upload_whose_commit_fails_leaves_no_file(settings: Settings, session: Session) -> None:

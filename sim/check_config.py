@@ -1,4 +1,4 @@
-"""``python -m worker.check_config``: check a training config (JSON on stdin) with `sim.config`, in its own process.
+"""``python -m sim.check_config``: check a training config (JSON on stdin) with `sim.config`, in its own process.
 
 The API runs this so that it can refuse a bad config at once without importing MuJoCo. On success it prints
 the resolved config (every default filled in) as JSON; on a bad config it prints ``simuser: error: <why>`` on
