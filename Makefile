@@ -14,6 +14,7 @@ lint: setup
 	$(PYTHON) -m ruff check .
 	$(PYTHON) -m ruff format --check .
 	$(PYTHON) -m mypy sim core backend worker simuser frontend
+	$(VENV)/bin/lint-imports
 
 test: lint
 	$(PYTHON) -m pytest
