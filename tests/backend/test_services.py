@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-from alembic import command
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -17,18 +16,12 @@ from backend.services.devices import (
     upload_device,
 )
 from backend.services.users import create_user
-from core.db import alembic_config, upgrade_database
 from core.settings import Settings
 from core.storage import ArtifactStore
 from sim.check_config import ERROR_PREFIX
 from tests.backend.conftest import BUTTON_XML, UNCOMPILABLE_XML
 
 CHECK_TIMEOUT_S = 120.0
-
-
-def test_migrations_match_the_models(settings: Settings) -> None:
-    upgrade_database(settings)
-    command.check(alembic_config(settings))
 
 
 def test_the_services_read_rejections_with_the_prefix_the_checkers_print() -> None:

@@ -20,16 +20,8 @@ from typing import Any
 import pytest
 import redis
 
-from tests.backend.conftest import (
-    REPO_ROOT,
-    Server,
-    database_url,
-    free_port,
-    running_server,
-    server_env,
-    session,
-    settings,
-)
+from tests.backend.conftest import REPO_ROOT, Server, free_port, running_server, server_env
+from tests.core.conftest import database_url, session, settings
 
 #: Fixtures: SQLite, then a PostgreSQL database of this test session; settings and a session on it.
 __all__ = ["database_url", "session", "settings"]
