@@ -26,4 +26,4 @@ bench: setup
 	$(VENV)/bin/simuser bench
 
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .import_linter_cache
