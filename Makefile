@@ -13,7 +13,8 @@ $(STAMP): pyproject.toml scripts/setup.sh tests/frontend/browser/package-lock.js
 lint: setup
 	$(PYTHON) -m ruff check .
 	$(PYTHON) -m ruff format --check .
-	$(PYTHON) -m mypy sim backend worker simuser frontend
+	$(PYTHON) -m mypy sim core backend worker simuser frontend
+	$(VENV)/bin/lint-imports
 
 test: lint
 	$(PYTHON) -m pytest
@@ -25,4 +26,4 @@ bench: setup
 	$(VENV)/bin/simuser bench
 
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .import_linter_cache

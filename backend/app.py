@@ -13,20 +13,20 @@ from backend.api.errors import validation_error
 from backend.api.limits import MULTIPART_OVERHEAD_BYTES, BodySizeLimit
 from backend.api.router import api_router
 from backend.api.routes import health, replay
-from backend.db import create_db_engine, create_session_factory
 from backend.services.devices import upload_limit_message
 from backend.services.replay import ReplayManager
-from backend.settings import Settings
-from backend.storage import ArtifactStore
 from backend.web import WEB_DIR, WebFiles
-from worker.app import create_celery
+from core.db import create_db_engine, create_session_factory
+from core.queue import JobQueue
+from core.settings import Settings
+from core.storage import ArtifactStore
 
 
 def create_app(settings: Settings) -> FastAPI:
     """The simuser API for ``settings``: its own engine, sessions, artifact store and job queue; OpenAPI at
     /openapi.json."""
     engine = create_db_engine(settings)
-    queue = create_celery(settings)
+    queue = JobQueue.from_settings(settings)
     context = AppContext(
         settings=settings,
         engine=engine,

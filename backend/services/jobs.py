@@ -1,6 +1,6 @@
 """Jobs: submitted (checked, committed, then enqueued), listed, cancelled, and their results found.
 
-A training config is checked by ``python -m worker.check_config`` in a child process, which runs `sim.config`
+A training config is checked by ``python -m sim.check_config`` in a child process, which runs `sim.config`
 (the one definition of a config) without bringing MuJoCo into the server; the job stores the resolved
 config it prints. The worker checks it again when it runs the job.
 """
@@ -19,16 +19,15 @@ from pathlib import Path
 from typing import Any
 from uuid import UUID
 
-from celery import Celery
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
-from backend.models import Device, Job, JobKind, JobStatus, utc_now
 from backend.schemas import EvaluateTaskIn, JobState
 from backend.services import trained_users
 from backend.services.devices import CHECKER_ERROR_PREFIX
-from worker.app import enqueue_job
-from worker.files import REPORT_HTML, REPORT_PDF, SUMMARY, TRAJECTORIES, TRIALS, JobFiles
+from core.job_files import REPORT_HTML, REPORT_PDF, SUMMARY, TRAJECTORIES, TRIALS, JobFiles
+from core.models import Device, Job, JobKind, JobStatus, utc_now
+from core.queue import JobQueue
 
 logger = logging.getLogger(__name__)
 
@@ -74,14 +73,14 @@ class ResultNotFound(LookupError):
 
 
 def check_train_config(task: dict[str, Any], *, timeout_s: float) -> dict[str, Any]:
-    """The resolved config of ``task``, as ``python -m worker.check_config`` prints it.
+    """The resolved config of ``task``, as ``python -m sim.check_config`` prints it.
 
     Raises `JobRejected` with the checker's message for a bad config, `JobCheckFailed` when the checker
     gives no verdict within ``timeout_s``.
     """
     # Its own session, so that a timeout kills the checker together with anything it starts.
     with subprocess.Popen(
-        [sys.executable, "-m", "worker.check_config"],
+        [sys.executable, "-m", "sim.check_config"],
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -153,7 +152,7 @@ def check_start(session: Session, owner_id: int, init_from: object) -> None:
 
 
 def submit_train_job(
-    session: Session, queue: Celery, *, owner_id: int, task: dict[str, Any], check_timeout_s: float
+    session: Session, queue: JobQueue, *, owner_id: int, task: dict[str, Any], check_timeout_s: float
 ) -> Job:
     """Check a training config, store the job with the resolved config, commit, then enqueue it."""
     problems = request_problems(task)
@@ -175,7 +174,7 @@ def _succeeded_training(session: Session, owner_id: int, job_id: str) -> Job:
     return source
 
 
-def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task: EvaluateTaskIn) -> Job:
+def submit_evaluate_job(session: Session, queue: JobQueue, *, owner_id: int, task: EvaluateTaskIn) -> Job:
     """Store an evaluation of a shipped user or of one of the owner's succeeded training jobs, then enqueue it."""
     source_id = task.training_job_id
     if source_id is not None:
@@ -234,11 +233,11 @@ def _check_device_targets(session: Session, owner_id: int, device_id: str, task:
         )
 
 
-def _submit(session: Session, queue: Celery, job: Job) -> Job:
+def _submit(session: Session, queue: JobQueue, job: Job) -> Job:
     session.add(job)
     session.commit()
     try:
-        enqueue_job(queue, job.id)
+        queue.enqueue(job.id)
     except Exception as error:
         logger.exception("could not enqueue job %s", job.id)
         job.status, job.finished_at = JobStatus.FAILED.value, utc_now()

@@ -14,15 +14,16 @@ import pytest
 from celery import Celery
 from sqlalchemy.orm import Session
 
-from backend.models import Device, Job, JobKind, JobStatus
 from backend.schemas import DevicePlacementIn, EvaluateTaskIn
 from backend.services.jobs import JobRejected, request_problems, submit_evaluate_job, submit_train_job
 from backend.services.trained_users import trained_users
 from backend.services.users import create_user
+from core.models import Device, Job, JobKind, JobStatus
+from core.queue import JobQueue
 from tests.backend.conftest import REPO_ROOT
 
 #: A queue no rejected job reaches; a job that got through would fail on it.
-UNUSED_QUEUE = Celery("unused", broker="memory://")
+UNUSED_QUEUE = JobQueue(Celery("unused", broker="memory://"))
 
 
 @pytest.fixture
