@@ -10,8 +10,8 @@ from fastapi.exceptions import RequestValidationError
 
 from backend.api.deps import AppContext
 from backend.api.errors import validation_error
-from backend.api.limits import MULTIPART_OVERHEAD_BYTES, BodySizeLimit
-from backend.api.router import api_router
+from backend.api.limits import MULTIPART_OVERHEAD_BYTES, BodyLimit, BodySizeLimit
+from backend.api.router import API_PREFIX, api_router
 from backend.api.routes import health, replay
 from backend.db import create_db_engine, create_session_factory
 from backend.services.devices import upload_limit_message
@@ -54,8 +54,14 @@ def create_app(settings: Settings) -> FastAPI:
     app.state.replays = replays
     app.add_middleware(
         BodySizeLimit,
-        max_body_bytes=settings.max_upload_bytes + MULTIPART_OVERHEAD_BYTES,
-        message=upload_limit_message(settings.max_upload_bytes),
+        upload=BodyLimit(
+            settings.max_upload_bytes + MULTIPART_OVERHEAD_BYTES, upload_limit_message(settings.max_upload_bytes)
+        ),
+        other=BodyLimit(
+            settings.max_json_body_bytes,
+            f"the request body is over the limit of {settings.max_json_body_bytes:,} bytes (MAX_JSON_BODY_BYTES)",
+        ),
+        upload_paths=frozenset({f"{API_PREFIX}/devices"}),
     )
     app.include_router(health.router)
     app.include_router(api_router)

@@ -77,6 +77,26 @@ class Settings(BaseSettings):
     replay_max_viewers: int = Field(
         default=4, ge=1, le=64, description="Replay viewers running at once (each holds its scene, ~400 MB)."
     )
+    max_json_body_bytes: int = Field(
+        default=MEBIBYTE,
+        ge=1024,
+        le=MAX_UPLOAD_BYTES_CAP,
+        description="Largest request body of every route but the device upload (413 beyond), read before parsing.",
+    )
+    quota_active_jobs: int = Field(
+        default=10, ge=1, le=100_000, description="A user's queued and running jobs at once (429 beyond)."
+    )
+    quota_episodes_per_job: int = Field(
+        default=1000, ge=1, le=1000, description="Episodes of one evaluation job (the API's own cap is 1,000)."
+    )
+    quota_training_steps_per_job: int = Field(
+        default=100_000_000, ge=1, le=10**9, description="training.total_steps of one training job."
+    )
+    quota_storage_bytes: int = Field(
+        default=20 * 1024**3,
+        ge=MEBIBYTE,
+        description="What a user's uploads and job files may take; no new job or upload once reached.",
+    )
 
     @field_validator("simuser_data_dir", mode="before")
     @classmethod

@@ -4,7 +4,8 @@ from fastapi import APIRouter
 
 from backend.api.routes import devices, jobs, replay, users
 
-api_router = APIRouter(prefix="/api/v1")
+API_PREFIX = "/api/v1"
+api_router = APIRouter(prefix=API_PREFIX)
 api_router.include_router(devices.router)
 api_router.include_router(jobs.router)
 api_router.include_router(users.router)

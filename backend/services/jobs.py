@@ -15,6 +15,7 @@ import signal
 import subprocess
 import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 from uuid import UUID
@@ -25,8 +26,10 @@ from sqlalchemy.orm import Session
 
 from backend.models import Device, Job, JobKind, JobStatus, utc_now
 from backend.schemas import EvaluateTaskIn, JobState
-from backend.services import trained_users
+from backend.services import quotas, trained_users
 from backend.services.devices import CHECKER_ERROR_PREFIX
+from backend.services.quotas import Quotas
+from backend.settings import Settings
 from worker.app import enqueue_job
 from worker.files import REPORT_HTML, REPORT_PDF, SUMMARY, TRAJECTORIES, TRIALS, JobFiles
 
@@ -43,6 +46,19 @@ RESULT_FILES = {
 #: Sites named so are pointing targets (`sim.tasks.pointing.TARGET_SITE_PREFIX`; the server does not import sim).
 TARGET_SITE_PREFIX = "target"
 _FINISHED = (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What bounds a submission: the owner's quotas, where their files are counted, the config check's time."""
+
+    quotas: Quotas
+    artifacts_dir: Path
+    check_timeout_s: float
+
+    @classmethod
+    def from_settings(cls, settings: Settings) -> Limits:
+        return cls(Quotas.from_settings(settings), settings.artifacts_dir, settings.job_config_check_timeout_s)
 
 
 class JobNotFound(LookupError):
@@ -152,16 +168,17 @@ def check_start(session: Session, owner_id: int, init_from: object) -> None:
     _succeeded_training(session, owner_id, job_id)
 
 
-def submit_train_job(
-    session: Session, queue: Celery, *, owner_id: int, task: dict[str, Any], check_timeout_s: float
-) -> Job:
-    """Check a training config, store the job with the resolved config, commit, then enqueue it."""
+def submit_train_job(session: Session, queue: Celery, limits: Limits, *, owner_id: int, task: dict[str, Any]) -> Job:
+    """Check a training config and the owner's quotas, store the job with the resolved config, commit, then
+    enqueue it."""
     problems = request_problems(task)
     if problems:
         raise JobRejected("; ".join(problems[:3]))
     training = task.get("training")
     check_start(session, owner_id, training.get("init_from") if isinstance(training, dict) else None)
-    config = check_train_config(task, timeout_s=check_timeout_s)
+    config = check_train_config(task, timeout_s=limits.check_timeout_s)
+    steps = int(config.get("training", {}).get("total_steps", 0))
+    quotas.check_job(session, limits.artifacts_dir, owner_id, limits.quotas, kind=JobKind.TRAIN, training_steps=steps)
     return _submit(session, queue, Job(owner_id=owner_id, kind=JobKind.TRAIN.value, config=config))
 
 
@@ -175,8 +192,9 @@ def _succeeded_training(session: Session, owner_id: int, job_id: str) -> Job:
     return source
 
 
-def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task: EvaluateTaskIn) -> Job:
-    """Store an evaluation of a shipped user or of one of the owner's succeeded training jobs, then enqueue it."""
+def submit_evaluate_job(session: Session, queue: Celery, limits: Limits, *, owner_id: int, task: EvaluateTaskIn) -> Job:
+    """Store an evaluation of a shipped user or of one of the owner's succeeded training jobs within the owner's
+    quotas, then enqueue it."""
     source_id = task.training_job_id
     if source_id is not None:
         user_task = str(_succeeded_training(session, owner_id, source_id).config.get("task", "pointing"))
@@ -194,6 +212,9 @@ def submit_evaluate_job(session: Session, queue: Celery, *, owner_id: int, task:
     if task.device is not None:
         device_id = str(task.device.id)
         _check_device_targets(session, owner_id, device_id, task)
+    quotas.check_job(
+        session, limits.artifacts_dir, owner_id, limits.quotas, kind=JobKind.EVALUATE, episodes=task.episodes
+    )
     config = task.model_dump(mode="json")
     # Only the parameters the request changes: the rest are the trained user's.
     config["task_params"] = changed_params

@@ -61,6 +61,8 @@ class Server:
     base_url: str
     data_dir: Path
     env: dict[str, str]
+    pid: int = 0
+    """The server's process id (0 for one this test session did not start)."""
 
     @property
     def artifacts_dir(self) -> Path:
@@ -184,11 +186,13 @@ def free_port() -> int:
 @contextmanager
 def running_server(env: dict[str, str], log_path: Path) -> Iterator[Server]:
     """``python -m backend serve`` with ``env`` (from `server_env`, plus any other settings), once /healthz answers."""
-    running = Server(base_url=f"http://127.0.0.1:{env['PORT']}", data_dir=Path(env["SIMUSER_DATA_DIR"]), env=env)
     with log_path.open("ab") as log:
         process = subprocess.Popen(
             [sys.executable, "-m", "backend", "serve"], cwd=REPO_ROOT, env=env, stdout=log, stderr=subprocess.STDOUT
         )
+    running = Server(
+        base_url=f"http://127.0.0.1:{env['PORT']}", data_dir=Path(env["SIMUSER_DATA_DIR"]), env=env, pid=process.pid
+    )
     try:
         deadline = time.monotonic() + SERVER_START_TIMEOUT_S
         while True:

@@ -1,9 +1,11 @@
 """The hardening findings over HTTP against a real server (SQLite, then PostgreSQL): tokens that only look
-right, server paths in a job's config, and numbers JSON should not carry."""
+right, server paths in a job's config, numbers JSON should not carry, floods and huge bodies."""
 
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from pathlib import Path
 
 import httpx
 import pytest
@@ -72,3 +74,49 @@ def test_nan_and_infinity_are_422(server: Server, alice: str, body: str) -> None
         response = _post_raw(client, body)
     assert response.status_code == 422, response.text
     assert "finite number" in json.dumps(response.json()["detail"])
+
+
+def _resident_bytes(pid: int) -> int:
+    """The process's resident memory, from /proc."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) * 1024
+    raise AssertionError(f"no VmRSS for process {pid}")
+
+
+@pytest.mark.parametrize("framing", ["content-length", "chunked"])
+def test_a_50_mb_json_body_is_413_before_it_is_read(server: Server, alice: str, framing: str) -> None:
+    size = 50 * 2**20
+    chunk = b'{"kind": "evaluate", "task": {"user": "shipped:pointing", "pad": "' + b"x" * (2**20 - 66)
+
+    def chunks() -> Iterator[bytes]:
+        sent = 0
+        while sent < size:
+            yield chunk
+            sent += len(chunk)
+
+    before = _resident_bytes(server.pid)
+    with server.client(alice) as client:
+        body = b"".join(chunks()) if framing == "content-length" else chunks()
+        try:
+            response = client.post("/api/v1/jobs", content=body, headers={"content-type": "application/json"})
+        except httpx.WriteError:
+            pytest.fail("the server closed the connection instead of answering 413")
+    assert response.status_code == 413
+    assert response.json()["detail"] == "the request body is over the limit of 1,048,576 bytes (MAX_JSON_BODY_BYTES)"
+    assert _resident_bytes(server.pid) - before < 16 * 2**20
+
+
+def test_a_flood_of_jobs_stops_at_the_users_quota(server: Server) -> None:
+    flooder = server.create_user("flooder")
+    task = {"user": "shipped:pointing", "episodes": 1000, "rate_hz": 500}
+    with server.client(flooder) as client:
+        answers = [client.post("/api/v1/jobs", json={"kind": "evaluate", "task": task}) for _ in range(11)]
+        listed = client.get("/api/v1/jobs", params={"status": "queued"}).json()
+    assert [response.status_code for response in answers] == [202] * 10 + [429]
+    assert answers[-1].json()["detail"] == (
+        "job quota: you have 10 queued or running jobs, the most at once is 10; wait for one to finish or cancel one"
+    )
+    assert listed["total"] == 10
+    with server.client(server.create_user("bystander")) as client:
+        assert client.post("/api/v1/jobs", json={"kind": "evaluate", "task": task}).status_code == 202

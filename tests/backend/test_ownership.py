@@ -1,4 +1,5 @@
-"""Ownership and the no-paths rule at the service layer, on a real database (SQLite and PostgreSQL), without HTTP.
+"""Ownership, the no-paths rule and the quotas at the service layer, on a real database (SQLite and PostgreSQL),
+without HTTP.
 
 A job names every resource by id (devices by device id, starting users as ``shipped:<name>`` or a training
 job's id) and may use only its owner's; another user's answers as missing, and no message holds a server path.
@@ -6,8 +7,10 @@ job's id) and may use only its owner's; another user's answers as missing, and n
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import uuid
+from dataclasses import dataclass
 from typing import Any
 
 import pytest
@@ -16,9 +19,11 @@ from sqlalchemy.orm import Session
 
 from backend.models import Device, Job, JobKind, JobStatus
 from backend.schemas import DevicePlacementIn, EvaluateTaskIn
-from backend.services.jobs import JobRejected, request_problems, submit_evaluate_job, submit_train_job
+from backend.services.jobs import JobRejected, Limits, request_problems, submit_evaluate_job, submit_train_job
+from backend.services.quotas import QuotaExceeded, Quotas, check_job, storage_bytes
 from backend.services.trained_users import trained_users
 from backend.services.users import create_user
+from backend.settings import Settings
 from tests.backend.conftest import REPO_ROOT
 
 #: A queue no rejected job reaches; a job that got through would fail on it.
@@ -45,27 +50,42 @@ def owners(session: Session) -> dict[str, Any]:
     return {"alice": alice.id, "bob": bob.id, "trained": trained.id, "device": device.id}
 
 
-def _train(session: Session, owner_id: int, task: dict[str, Any]) -> Job:
-    return submit_train_job(session, UNUSED_QUEUE, owner_id=owner_id, task=task, check_timeout_s=60)
+@dataclass
+class Submit:
+    """The job services on this test's database, with the default quotas."""
+
+    session: Session
+    limits: Limits
+
+    def train(self, owner_id: int, task: dict[str, Any]) -> Job:
+        return submit_train_job(self.session, UNUSED_QUEUE, self.limits, owner_id=owner_id, task=task)
+
+    def evaluate(self, owner_id: int, task: EvaluateTaskIn) -> Job:
+        return submit_evaluate_job(self.session, UNUSED_QUEUE, self.limits, owner_id=owner_id, task=task)
 
 
-def test_another_users_training_job_is_no_starting_point(session: Session, owners: dict[str, Any]) -> None:
+@pytest.fixture
+def submit(session: Session, settings: Settings) -> Submit:
+    return Submit(session, Limits.from_settings(settings))
+
+
+def test_another_users_training_job_is_no_starting_point(submit: Submit, owners: dict[str, Any]) -> None:
     with pytest.raises(JobRejected, match=f"^no training job {owners['trained']} in your account$"):
-        _train(session, owners["bob"], {"training": {"init_from": owners["trained"]}})
+        submit.train(owners["bob"], {"training": {"init_from": owners["trained"]}})
 
 
-def test_another_users_trained_user_cannot_be_evaluated_or_listed(session: Session, owners: dict[str, Any]) -> None:
+def test_another_users_trained_user_cannot_be_evaluated_or_listed(submit: Submit, owners: dict[str, Any]) -> None:
     task = EvaluateTaskIn(user=owners["trained"])
     with pytest.raises(JobRejected, match=f"^no training job {owners['trained']} in your account$"):
-        submit_evaluate_job(session, UNUSED_QUEUE, owner_id=owners["bob"], task=task)
-    listed = [user.id for user in trained_users(session, owners["bob"], REPO_ROOT / "sim" / "users")]
+        submit.evaluate(owners["bob"], task)
+    listed = [user.id for user in trained_users(submit.session, owners["bob"], REPO_ROOT / "sim" / "users")]
     assert owners["trained"] not in listed and "shipped:pointing" in listed
 
 
-def test_another_users_device_is_refused(session: Session, owners: dict[str, Any]) -> None:
+def test_another_users_device_is_refused(submit: Submit, owners: dict[str, Any]) -> None:
     task = EvaluateTaskIn(user="shipped:pointing", device=DevicePlacementIn(id=owners["device"]))
     with pytest.raises(JobRejected, match=f"^no device {owners['device']} in your account"):
-        submit_evaluate_job(session, UNUSED_QUEUE, owner_id=owners["bob"], task=task)
+        submit.evaluate(owners["bob"], task)
 
 
 @pytest.mark.parametrize(
@@ -83,43 +103,43 @@ def test_another_users_device_is_refused(session: Session, owners: dict[str, Any
     ],
 )
 def test_a_path_field_is_refused_without_echoing_the_path(
-    session: Session, owners: dict[str, Any], task: dict[str, Any], named: str
+    submit: Submit, owners: dict[str, Any], task: dict[str, Any], named: str
 ) -> None:
     with pytest.raises(JobRejected) as refused:
-        _train(session, owners["bob"], task)
+        submit.train(owners["bob"], task)
     message = str(refused.value)
     assert named in message and "the API takes no server paths" in message
     assert "/srv" not in message and "/etc" not in message and "/tmp" not in message
 
 
 @pytest.mark.parametrize("init_from", ["/srv/data/artifacts/jobs/x/run", "runs/drive3", "pointing", "../pointing"])
-def test_a_starting_user_named_by_folder_is_refused(session: Session, owners: dict[str, Any], init_from: str) -> None:
+def test_a_starting_user_named_by_folder_is_refused(submit: Submit, owners: dict[str, Any], init_from: str) -> None:
     with pytest.raises(JobRejected, match=r"name a shipped user as 'shipped:<name>' or one of your succeeded"):
-        _train(session, owners["alice"], {"training": {"init_from": init_from}})
+        submit.train(owners["alice"], {"training": {"init_from": init_from}})
 
 
 @pytest.mark.parametrize("user", ["shipped:nobody", "shipped:../pointing"])
 def test_an_unknown_shipped_user_is_refused_with_the_shipped_ones(
-    session: Session, owners: dict[str, Any], user: str
+    submit: Submit, owners: dict[str, Any], user: str
 ) -> None:
     with pytest.raises(
         JobRejected, match=r"^training.init_from: no shipped user .*; shipped users: shipped:pointing, "
     ):
-        _train(session, owners["alice"], {"training": {"init_from": user}})
+        submit.train(owners["alice"], {"training": {"init_from": user}})
 
 
-def test_an_unknown_shipped_user_is_not_evaluated(session: Session, owners: dict[str, Any]) -> None:
+def test_an_unknown_shipped_user_is_not_evaluated(submit: Submit, owners: dict[str, Any]) -> None:
     task = EvaluateTaskIn(user="shipped:nobody")
     with pytest.raises(JobRejected, match=r"^task.user: no shipped user 'nobody'; shipped users: shipped:pointing, "):
-        submit_evaluate_job(session, UNUSED_QUEUE, owner_id=owners["alice"], task=task)
+        submit.evaluate(owners["alice"], task)
 
 
-def test_a_training_not_yet_succeeded_is_no_starting_point(session: Session, owners: dict[str, Any]) -> None:
+def test_a_training_not_yet_succeeded_is_no_starting_point(submit: Submit, owners: dict[str, Any]) -> None:
     running = Job(owner_id=owners["alice"], kind=JobKind.TRAIN.value, status=JobStatus.RUNNING.value, config={})
-    session.add(running)
-    session.commit()
+    submit.session.add(running)
+    submit.session.commit()
     with pytest.raises(JobRejected, match=f"^training job {running.id} is running; use it once it has succeeded$"):
-        _train(session, owners["alice"], {"training": {"init_from": running.id}})
+        submit.train(owners["alice"], {"training": {"init_from": running.id}})
 
 
 def test_numbers_that_are_not_finite_are_named() -> None:
@@ -129,3 +149,36 @@ def test_numbers_that_are_not_finite_are_named() -> None:
         "task.curriculum[0].task_params.dwell_time_s must be a finite number, not inf",
     ]
     assert request_problems({"ppo": {"learning_rate": 1e-4}, "task": "pointing", "tags": [1, 2.5]}) == []
+
+
+def test_quotas_bound_a_users_jobs_episodes_steps_and_storage(
+    submit: Submit, owners: dict[str, Any], settings: Settings
+) -> None:
+    small = Quotas(active_jobs=2, episodes_per_job=50, training_steps_per_job=10_000, storage_bytes=2**20)
+    session, artifacts = submit.session, settings.artifacts_dir
+    for _ in range(2):
+        submit.session.add(Job(owner_id=owners["bob"], kind=JobKind.EVALUATE.value, config={}))
+    submit.session.commit()
+    with pytest.raises(QuotaExceeded, match=r"^job quota: you have 2 queued or running jobs, the most at once is 2;"):
+        check_job(session, artifacts, owners["bob"], small, kind=JobKind.EVALUATE, episodes=10)
+    # Alice's own count is hers: bob's queue does not limit her.
+    check_job(session, artifacts, owners["alice"], small, kind=JobKind.EVALUATE, episodes=10)
+    with pytest.raises(QuotaExceeded, match=r"^episodes quota: at most 50 episodes a job, not 51$"):
+        check_job(session, artifacts, owners["alice"], small, kind=JobKind.EVALUATE, episodes=51)
+    with pytest.raises(QuotaExceeded, match=r"^training quota: at most 10,000 steps a job .*not 10,001$"):
+        check_job(session, artifacts, owners["alice"], small, kind=JobKind.TRAIN, training_steps=10_001)
+    results = artifacts / "jobs" / owners["trained"] / "results"
+    results.mkdir(parents=True)
+    (results / "model.mjb").write_bytes(b"x" * (2**20 - 100))
+    assert storage_bytes(session, artifacts, owners["alice"]) == 2**20  # with the 100-byte device
+    with pytest.raises(
+        QuotaExceeded, match=r"^storage quota reached: your devices and job results take 1.0 MiB of 1.0 MiB;"
+    ):
+        check_job(
+            session,
+            artifacts,
+            owners["alice"],
+            dataclasses.replace(small, storage_bytes=2**20),
+            kind=JobKind.EVALUATE,
+            episodes=1,
+        )

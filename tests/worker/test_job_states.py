@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 
 from backend.models import Job, JobKind, JobStatus, utc_now
 from backend.schemas import EvaluateTaskIn, JobOut
-from backend.services.jobs import QueueUnavailable, cancel_job, submit_evaluate_job
+from backend.services.jobs import Limits, QueueUnavailable, cancel_job, submit_evaluate_job
 from backend.services.users import create_user
 from backend.settings import Settings
 from worker.app import create_celery
@@ -114,7 +114,8 @@ def test_a_job_the_queue_does_not_take_is_marked_failed(tmp_path: Path, session:
     queue = create_celery(unreachable)
     owner_id = new_user_id(session)
     with pytest.raises(QueueUnavailable, match=r"^the job queue is unreachable"):
-        submit_evaluate_job(session, queue, owner_id=owner_id, task=EvaluateTaskIn(user="shipped:pointing"))
+        task = EvaluateTaskIn(user="shipped:pointing")
+        submit_evaluate_job(session, queue, Limits.from_settings(unreachable), owner_id=owner_id, task=task)
     queue.close()
     (stored,) = session.query(Job).filter(Job.owner_id == owner_id).all()
     assert (stored.status, stored.error) == ("failed", "the job queue did not take the job; submit it again")

@@ -10,7 +10,7 @@ from fastapi.responses import FileResponse
 
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StoreDep
 from backend.schemas import DeviceOut, ErrorOut
-from backend.services import devices
+from backend.services import devices, quotas
 from backend.services.devices import (
     DeviceCheckFailed,
     DeviceNotFound,
@@ -33,6 +33,7 @@ _NOT_FOUND: dict[int | str, dict[str, Any]] = {
     form_limits={"max_files": 1, "max_fields": 1},
     responses={
         413: {"model": ErrorOut, "description": "The upload is over the size limit."},
+        429: {"model": ErrorOut, "description": "Your storage quota is reached; nothing was stored."},
         422: {"description": "The device does not validate (the detail says why, in one line), or the form is bad."},
         503: {"model": ErrorOut, "description": "The device could not be checked; nothing was stored."},
     },
@@ -49,6 +50,7 @@ def upload_device(
     # One byte past the limit is enough to know the upload is too large.
     payload = file.file.read(settings.max_upload_bytes + 1)
     try:
+        quotas.check_storage(session, settings.artifacts_dir, user.id, quotas.Quotas.from_settings(settings))
         device = devices.upload_device(
             session,
             store,
@@ -61,6 +63,8 @@ def upload_device(
         )
     except DeviceTooLarge as error:
         raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE, str(error)) from error
+    except quotas.QuotaExceeded as error:
+        raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS, str(error)) from error
     except DeviceRejected as error:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from error
     except DeviceCheckFailed as error:

@@ -22,6 +22,7 @@ from backend.services.jobs import (
     ResultNotFound,
     ResultsNotReady,
 )
+from backend.services.quotas import QuotaExceeded
 
 MAX_OFFSET = 2**62
 
@@ -47,7 +48,9 @@ QueueDep = Annotated[Celery, Depends(get_queue)]
     "",
     status_code=status.HTTP_202_ACCEPTED,
     responses={
+        413: {"model": ErrorOut, "description": "The body is over MAX_JSON_BODY_BYTES."},
         422: {"description": "The config or task is not usable (the detail says why), or the body is malformed."},
+        429: {"model": ErrorOut, "description": "One of your quotas would be exceeded; the detail names it."},
         503: {"model": ErrorOut, "description": "The config could not be checked, or the queue is unreachable."},
     },
 )
@@ -60,15 +63,16 @@ def submit_job(
 ) -> JobOut:
     """Queue a training or evaluation job; poll it with `GET /api/v1/jobs/{id}`."""
     try:
+        limits = jobs.Limits.from_settings(settings)
         if isinstance(job, TrainJobIn):
-            submitted = jobs.submit_train_job(
-                session, queue, owner_id=user.id, task=job.task, check_timeout_s=settings.job_config_check_timeout_s
-            )
+            submitted = jobs.submit_train_job(session, queue, limits, owner_id=user.id, task=job.task)
         else:
             assert isinstance(job, EvaluateJobIn)
-            submitted = jobs.submit_evaluate_job(session, queue, owner_id=user.id, task=job.task)
+            submitted = jobs.submit_evaluate_job(session, queue, limits, owner_id=user.id, task=job.task)
     except JobRejected as error:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from error
+    except QuotaExceeded as error:
+        raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS, str(error)) from error
     except JobCheckFailed as error:
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, f"{error}; nothing was queued") from error
     except QueueUnavailable as error:
