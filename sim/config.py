@@ -1,13 +1,15 @@
 """Typed run configuration, read from and written to TOML.
 
 A run config names the task and its parameters, the perception set, control and effort, the
-PPO hyperparameters, the training budget and an optional curriculum. Unknown keys and values of
-the wrong type are rejected with the key's full name and the valid choices.
+PPO hyperparameters, the training budget and an optional curriculum. Unknown keys, values of the
+wrong type and numbers that are not finite are rejected with the key's full name and the valid choices;
+every number has a range, declared with ``bounded`` (:mod:`sim.bounds`) beside its default.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 import types
 import typing
@@ -15,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from sim.bounds import bounded, check_bounds
 from sim.control import ControlConfig
 from sim.perception import VisionConfig
 from sim.tasks import task_entry
@@ -43,36 +46,49 @@ class PerceptionSettings:
 class PPOSettings:
     """stable-baselines3 PPO hyperparameters and the policy network."""
 
-    n_envs: int = 16
-    n_steps: int = 128
+    n_envs: int = bounded(16, at_least=1, at_most=256)
+    """Environments stepped in parallel."""
+    n_steps: int = bounded(128, at_least=2, at_most=100_000)
     """Steps per environment per rollout."""
-    batch_size: int = 512
-    n_epochs: int = 5
-    learning_rate: float = 3e-4
-    learning_rate_final: float = 3e-5
-    """The learning rate decays linearly from ``learning_rate`` to this over the training."""
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip_range: float = 0.2
-    ent_coef: float = 0.0
-    vf_coef: float = 0.5
-    max_grad_norm: float = 0.5
-    target_kl: float | None = None
-    log_std_init: float = -1.0
+    batch_size: int = bounded(512, at_least=2, at_most=1_000_000)
+    """Minibatch size; at most ``n_envs * n_steps``."""
+    n_epochs: int = bounded(5, at_least=1, at_most=100)
+    learning_rate: float = bounded(3e-4, above=0, at_most=1)
+    learning_rate_final: float = bounded(3e-5, at_least=0, at_most=1)
+    """The learning rate decays linearly from ``learning_rate`` to this over the training (0: to zero)."""
+    gamma: float = bounded(0.99, above=0, at_most=1)
+    gae_lambda: float = bounded(0.95, above=0, at_most=1)
+    clip_range: float = bounded(0.2, above=0, at_most=1)
+    ent_coef: float = bounded(0.0, at_least=0, at_most=1)
+    vf_coef: float = bounded(0.5, at_least=0, at_most=10)
+    max_grad_norm: float = bounded(0.5, above=0, at_most=100)
+    target_kl: float | None = bounded(None, above=0, at_most=10)
+    """Stop a rollout's epochs early beyond this KL divergence; unset: never."""
+    log_std_init: float = bounded(-1.0, at_least=-10, at_most=2)
     """Initial log standard deviation of the Gaussian actions (SB3's default is 0)."""
-    net_arch: tuple[int, ...] = (256, 256)
-    """Hidden layers (LeakyReLU) after the encoders, for policy and value alike."""
-    vector_features: int = 128
+    net_arch: tuple[int, ...] = bounded((256, 256), at_least=1, at_most=4096)
+    """Hidden layers (LeakyReLU) after the encoders, for policy and value alike; each 1 to 4096 wide."""
+    vector_features: int = bounded(128, at_least=1, at_most=4096)
     """Width of the MLP encoder of the vector observations."""
-    cnn_features: int = 128
+    cnn_features: int = bounded(128, at_least=1, at_most=4096)
     """Width of the CNN encoder's output for vision."""
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
+
+
+MAX_CHECKPOINTS = 1000
+"""Checkpoints one run may write (``total_steps / checkpoint_every_steps``): each holds the policy and the
+optimiser's state, megabytes apiece."""
 
 
 @dataclass(frozen=True)
 class TrainingSettings:
-    total_steps: int = 3_000_000
-    seed: int = 0
-    checkpoint_every_steps: int = 200_000
+    total_steps: int = bounded(3_000_000, at_least=0, at_most=1_000_000_000)
+    """Environment steps to train for; 0 with ``init_from`` writes the source user as this run's policy."""
+    seed: int = bounded(0, at_least=0, at_most=2**32 - 1)
+    checkpoint_every_steps: int = bounded(200_000, at_least=1, at_most=1_000_000_000)
+    """At least ``total_steps / MAX_CHECKPOINTS``; a checkpoint is also written when the training ends."""
     normalize_observations: bool = True
     normalize_rewards: bool = True
     tensorboard: bool = False
@@ -90,13 +106,25 @@ class TrainingSettings:
     so the run starts out acting as the source user does. The value function and the return
     statistics start fresh: the rewards differ."""
 
+    def __post_init__(self) -> None:
+        check_bounds(self)
+        if self.total_steps > MAX_CHECKPOINTS * self.checkpoint_every_steps:
+            raise ValueError(
+                f"checkpoint_every_steps = {self.checkpoint_every_steps} would write more than {MAX_CHECKPOINTS} "
+                f"checkpoints in {self.total_steps} steps; set it to at least "
+                f"{math.ceil(self.total_steps / MAX_CHECKPOINTS)}"
+            )
+
 
 @dataclass(frozen=True)
 class CurriculumPoint:
     """Task parameters at a training step; numeric values are interpolated between points."""
 
-    step: int
+    step: int = bounded(at_least=0, at_most=1_000_000_000)
     task_params: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
 
 
 @dataclass(frozen=True)
@@ -104,7 +132,8 @@ class RunConfig:
     task: str = "pointing"
     task_params: dict[str, Any] = field(default_factory=dict)
     """Fields of the task's config class (e.g. ``PointingConfig``); unset ones keep their defaults."""
-    action_rate_hz: float = 20.0
+    action_rate_hz: float = bounded(20.0, above=0, at_most=500)
+    """Policy (control) rate; the physics runs at 500 Hz."""
     perception: PerceptionSettings = PerceptionSettings()
     control: ControlConfig = ControlConfig()
     ppo: PPOSettings = PPOSettings()
@@ -112,11 +141,12 @@ class RunConfig:
     curriculum: tuple[CurriculumPoint, ...] = ()
 
     def __post_init__(self) -> None:
+        check_bounds(self)
         config_class = task_entry(self.task).config_class
         self.task_config(self.task_params)
         steps = [point.step for point in self.curriculum]
-        if steps != sorted(steps) or any(step < 0 for step in steps):
-            raise ConfigError("curriculum points must have non-negative, increasing steps")
+        if steps != sorted(steps):
+            raise ConfigError("curriculum points must have increasing steps")
         names = {f.name for f in dataclasses.fields(config_class)}
         for point in self.curriculum:
             unknown = set(point.task_params) - names
@@ -175,6 +205,8 @@ def _convert(value: Any, annotation: Any, where: str) -> Any:
     if annotation is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f"{where} must be a number, not {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{where} must be a finite number, not {value!r}")
         return float(value)
     if annotation is int:
         if isinstance(value, bool) or not isinstance(value, int):

@@ -7,6 +7,8 @@ from typing import Literal
 
 import numpy as np
 
+from sim.bounds import bounded, check_bounds
+
 ControlMode = Literal["relative", "absolute"]
 
 
@@ -16,16 +18,15 @@ class ControlConfig:
 
     mode: ControlMode = "relative"
     """``relative``: eq. (2), actions shift the current activation; ``absolute``: actions are excitations."""
-    effort_weight: float = 1e-4
+    effort_weight: float = bounded(1e-4, at_least=0, at_most=1)
     """Weight of the neural effort (eq. 3) subtracted from the reward; 0 switches effort off."""
-    motor_noise_level: float = 0.0
+    motor_noise_level: float = bounded(0.0, at_least=0, at_most=1)
     """Standard deviation of signal-dependent noise, relative to each excitation (0: none)."""
 
     def __post_init__(self) -> None:
         if self.mode not in ("relative", "absolute"):
             raise ValueError(f"unknown control mode {self.mode!r}; valid: 'relative', 'absolute'")
-        if self.effort_weight < 0 or self.motor_noise_level < 0:
-            raise ValueError("effort_weight and motor_noise_level must be >= 0")
+        check_bounds(self)
 
 
 def muscle_excitation(action: np.ndarray, activation: np.ndarray, mode: ControlMode) -> np.ndarray:

@@ -15,6 +15,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sim.body import FINGERTIP_SITE, INDEPENDENT_JOINTS, MUSCLES, BodyLandmarks, joint_name
+from sim.bounds import bounded, check_bounds
 from sim.physics import Physics
 from sim.rendering import CameraView, OffscreenRenderer
 
@@ -94,21 +95,18 @@ class VisionConfig:
 
     channels: tuple[str, ...] = ("depth",)
     """Any subset of ``r``, ``g``, ``b``, ``depth``, in that order in the observation."""
-    width_px: int = 120
-    height_px: int = 80
-    history_s: float | None = None
+    width_px: int = bounded(120, at_least=1, at_most=1024)
+    height_px: int = bounded(80, at_least=1, at_most=1024)
+    history_s: float | None = bounded(None, above=0, at_most=5)
     """Also stack the frame from this long ago (e.g. 0.1 s), for perceiving motion."""
-    depth_range_m: float = 2.0
+    depth_range_m: float = bounded(2.0, above=0, at_most=100)
     """Depths from 0 to this map linearly onto [-1, 1]; farther is clipped."""
 
     def __post_init__(self) -> None:
         unknown = set(self.channels) - set(CHANNELS)
         if unknown or not self.channels or len(set(self.channels)) != len(self.channels):
             raise ValueError(f"vision channels must be distinct, non-empty and from {CHANNELS}; got {self.channels}")
-        if self.width_px < 1 or self.height_px < 1:
-            raise ValueError("vision width_px and height_px must be positive")
-        if self.history_s is not None and self.history_s <= 0:
-            raise ValueError("vision history_s must be positive or None")
+        check_bounds(self)
 
     @property
     def ordered_channels(self) -> tuple[str, ...]:

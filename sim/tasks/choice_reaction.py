@@ -28,6 +28,7 @@ from gymnasium import spaces
 
 from sim.assets import button_panel
 from sim.body import BodyLandmarks
+from sim.bounds import bounded, check_bounds
 from sim.physics import SimState
 from sim.tasks.base import TaskStep
 from sim.tasks.pointing import shaped_reward
@@ -48,35 +49,32 @@ class ChoiceReactionConfig:
     mechanics are fixed when the scene is built; the force threshold, trial structure and reward
     may change between episodes (a curriculum)."""
 
-    panel_offset_forward_m: float = 0.50
+    panel_offset_forward_m: float = bounded(0.50, at_least=-2, at_most=2)
     """Position of the button row's centre on the panel relative to the shoulder: forward..."""
-    panel_offset_right_m: float = 0.10
+    panel_offset_right_m: float = bounded(0.10, at_least=-2, at_most=2)
     """...to the right..."""
-    panel_offset_up_m: float = -0.15
+    panel_offset_up_m: float = bounded(-0.15, at_least=-2, at_most=2)
     """...and up (negative: below the shoulder)."""
-    button_spacing_m: float = 0.12
-    button_radius_m: float = 0.03
-    button_travel_m: float = 0.01
-    button_stiffness_n_per_m: float = 150.0
+    button_spacing_m: float = bounded(0.12, above=0, at_most=1)
+    button_radius_m: float = bounded(0.03, above=0, at_most=0.2)
+    button_travel_m: float = bounded(0.01, above=0, at_most=0.1)
+    button_stiffness_n_per_m: float = bounded(150.0, at_least=0, at_most=10_000)
     """Return spring: 1.5 N at full travel."""
-    button_damping_ns_per_m: float = 1.0
-    press_force_n: float = 1.0
+    button_damping_ns_per_m: float = bounded(1.0, at_least=0, at_most=1000)
+    press_force_n: float = bounded(1.0, above=0, at_most=100)
     """A press needs this normal force on the cap (the paper's 'suitable force')."""
-    screen_up_m: float = 0.18
+    screen_up_m: float = bounded(0.18, at_least=-2, at_most=2)
     """Height of the screen's centre above the button row."""
-    trial_timeout_s: float = 4.0
-    stimuli_per_episode: int = 10
-    hit_bonus: float = 8.0
-    distance_scale: float = 10.0
+    trial_timeout_s: float = bounded(4.0, above=0, at_most=60)
+    stimuli_per_episode: int = bounded(10, at_least=1, at_most=1000)
+    hit_bonus: float = bounded(8.0, at_least=0, at_most=1000)
+    distance_scale: float = bounded(10.0, above=0, at_most=1000)
     """Steepness of the shaped reward (the 10 in eq. 7)."""
 
     def __post_init__(self) -> None:
+        check_bounds(self)
         if self.button_spacing_m <= 2 * self.button_radius_m:
             raise ValueError("buttons overlap: need button_spacing_m > 2 * button_radius_m")
-        if self.press_force_n <= 0 or self.trial_timeout_s <= 0 or self.stimuli_per_episode < 1:
-            raise ValueError("press_force_n and trial_timeout_s must be positive, stimuli_per_episode >= 1")
-        if self.button_travel_m <= 0 or self.button_stiffness_n_per_m < 0:
-            raise ValueError("button_travel_m must be positive and button_stiffness_n_per_m >= 0")
 
 
 def new_presses(forces_n: np.ndarray, were_pressed: np.ndarray, threshold_n: float) -> tuple[int, np.ndarray]:

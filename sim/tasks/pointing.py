@@ -22,6 +22,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sim.body import BodyLandmarks
+from sim.bounds import bounded, check_bounds
 from sim.physics import SimState
 from sim.tasks.base import TaskStep
 
@@ -47,41 +48,41 @@ class PointingConfig:
     variant: Literal["random", "iso", "device"] = "random"
     """``random``: targets anywhere on the plane; ``iso``: ISO 9241-9 circle, for evaluation;
     ``device``: the device's target sites, one at random per trial."""
-    plane_offset_forward_m: float = 0.55
+    plane_offset_forward_m: float = bounded(0.55, at_least=-2, at_most=2)
     """Distance of the target plane's centre in front of the shoulder."""
-    plane_offset_right_m: float = 0.10
+    plane_offset_right_m: float = bounded(0.10, at_least=-2, at_most=2)
     """Distance of the target plane's centre to the right of the shoulder."""
-    plane_width_m: float = 0.60
-    plane_height_m: float = 0.60
-    plane_depth_m: float = 0.0
+    plane_width_m: float = bounded(0.60, at_least=0, at_most=2)
+    plane_height_m: float = bounded(0.60, at_least=0, at_most=2)
+    plane_depth_m: float = bounded(0.0, at_least=0, at_most=2)
     """Targets lie up to half this in front of or behind the plane (0: on it, the paper's task). A
     training curriculum uses it so that the user learns to bend its elbow: on the paper's plane,
     most targets are within reach of the straight arm."""
-    target_radius_min_m: float = 0.05
-    target_radius_max_m: float = 0.15
-    dwell_time_s: float = 0.5
+    target_radius_min_m: float = bounded(0.05, above=0, at_most=0.5)
+    target_radius_max_m: float = bounded(0.15, above=0, at_most=0.5)
+    dwell_time_s: float = bounded(0.5, above=0, at_most=10)
     """Time the fingertip must stay inside a target to hit it."""
-    trial_timeout_s: float = 4.0
+    trial_timeout_s: float = bounded(4.0, above=0, at_most=60)
     """A new target appears after this long without a hit."""
-    min_target_distance_m: float = 0.30
+    min_target_distance_m: float = bounded(0.30, at_least=0, at_most=3)
     """Rejection sampling keeps consecutive targets at least this far apart..."""
-    max_sampling_tries: int = 10
+    max_sampling_tries: int = bounded(10, at_least=1, at_most=1000)
     """...but gives up after this many tries."""
-    targets_per_episode: int = 14
-    hit_bonus: float = 8.0
-    distance_scale: float = 10.0
+    targets_per_episode: int = bounded(14, at_least=1, at_most=1000)
+    hit_bonus: float = bounded(8.0, at_least=0, at_most=1000)
+    distance_scale: float = bounded(10.0, above=0, at_most=1000)
     """Steepness of the shaped reward outside the target (the 10 in eq. 4)."""
-    iso_target_count: int = 13
+    iso_target_count: int = bounded(13, at_least=2, at_most=100)
     """Targets on the ISO circle, visited in the order 0, k, 2k, ... with k = ceil(n / 2)."""
-    iso_target_radius_m: float = 0.05
-    iso_circle_radius_m: float = 0.15
+    iso_target_radius_m: float = bounded(0.05, above=0, at_most=0.5)
+    iso_circle_radius_m: float = bounded(0.15, above=0, at_most=1)
     """Radius of the ISO circle, centred on the target plane."""
     device_path: str = ""
     """An uploaded device (an MJCF ``.xml`` or a ``.zip`` bundle) placed in the scene; empty: none.
     The eye sees it; the arm passes through it (mid-air pointing has no contacts)."""
-    device_position_m: tuple[float, float, float] = (0.55, -0.10, 0.0)
-    """Where the device's origin sits relative to the right shoulder: forward, left, up."""
-    device_euler_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    device_position_m: tuple[float, float, float] = bounded((0.55, -0.10, 0.0), at_least=-2, at_most=2)
+    """Where the device's origin sits relative to the right shoulder: forward, left, up; each within 2 m."""
+    device_euler_deg: tuple[float, float, float] = bounded((0.0, 0.0, 0.0), at_least=-360, at_most=360)
     """The device's orientation as MJCF euler angles (x, y, z, rotating axes), in degrees."""
     target_sites: tuple[str, ...] = ()
     """With ``variant = "device"``: the names of the device's sites that are targets (a target's
@@ -91,20 +92,15 @@ class PointingConfig:
         # TOML and JSON give lists; the config must stay hashable (compiled scenes are cached by it).
         for name in ("device_position_m", "device_euler_deg", "target_sites"):
             object.__setattr__(self, name, tuple(getattr(self, name)))
+        check_bounds(self)
         if self.variant not in ("random", "iso", "device"):
             raise ValueError(f"unknown pointing variant {self.variant!r}; valid: 'random', 'iso', 'device'")
         if self.variant == "device" and not self.device_path:
             raise ValueError("variant 'device' takes its targets from a device: set device_path")
         if len(self.device_position_m) != 3 or len(self.device_euler_deg) != 3:
             raise ValueError("device_position_m and device_euler_deg take three numbers each")
-        if self.plane_depth_m < 0:
-            raise ValueError("plane_depth_m must be >= 0")
-        if not 0 < self.target_radius_min_m <= self.target_radius_max_m:
-            raise ValueError("need 0 < target_radius_min_m <= target_radius_max_m")
-        if self.targets_per_episode < 1 or self.max_sampling_tries < 1 or self.iso_target_count < 2:
-            raise ValueError("targets_per_episode and max_sampling_tries must be >= 1, iso_target_count >= 2")
-        if self.dwell_time_s <= 0 or self.trial_timeout_s <= 0:
-            raise ValueError("dwell_time_s and trial_timeout_s must be positive")
+        if self.target_radius_min_m > self.target_radius_max_m:
+            raise ValueError("target_radius_min_m must not exceed target_radius_max_m")
 
 
 def shaped_reward(distance_to_surface_m: float, distance_scale: float) -> float:

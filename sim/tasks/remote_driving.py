@@ -32,6 +32,7 @@ from gymnasium import spaces
 
 from sim.assets import car_track, gamepad
 from sim.body import BodyLandmarks
+from sim.bounds import bounded, check_bounds
 from sim.physics import SimState
 from sim.tasks.base import TaskStep
 
@@ -44,59 +45,53 @@ class RemoteDrivingConfig:
     the acceleration gain, parking speed, reward and episode length may change between episodes
     (a curriculum)."""
 
-    stick_offset_forward_m: float = 0.40
+    stick_offset_forward_m: float = bounded(0.40, at_least=-2, at_most=2)
     """Position of the stick's pivot relative to the shoulder: forward..."""
-    stick_offset_right_m: float = 0.10
+    stick_offset_right_m: float = bounded(0.10, at_least=-2, at_most=2)
     """...to the right..."""
-    stick_offset_up_m: float = -0.30
+    stick_offset_up_m: float = bounded(-0.30, at_least=-2, at_most=2)
     """...and up (negative: below the shoulder)."""
-    stick_max_tilt_rad: float = 0.35
-    """The stick tilts this far either way (20°)."""
-    stick_stiffness_nm_per_rad: float = 0.05
+    stick_max_tilt_rad: float = bounded(0.35, above=0, at_most=1.5)
+    """The stick tilts this far either way (20°); at most 1.5 rad (86°)."""
+    stick_stiffness_nm_per_rad: float = bounded(0.05, above=0, at_most=100)
     """Centring spring: full tilt takes about 0.6 N on the knob."""
-    stick_damping_nms_per_rad: float = 5e-4
-    stick_armature_kgm2: float = 2e-5
+    stick_damping_nms_per_rad: float = bounded(5e-4, at_least=0, at_most=100)
+    stick_armature_kgm2: float = bounded(2e-5, at_least=0, at_most=1)
     """Added rotor inertia; keeps the light stick's spring stable at the 2 ms physics step."""
-    track_offset_forward_m: float = 0.85
+    track_offset_forward_m: float = bounded(0.85, at_least=-2, at_most=2)
     """Position of the track's centre relative to the shoulder: forward..."""
-    track_offset_right_m: float = 0.10
+    track_offset_right_m: float = bounded(0.10, at_least=-2, at_most=2)
     """...to the right..."""
-    track_offset_up_m: float = -0.35
+    track_offset_up_m: float = bounded(-0.35, at_least=-2, at_most=2)
     """...and up."""
-    track_length_m: float = 1.0
-    target_length_m: float = 0.30
+    track_length_m: float = bounded(1.0, above=0, at_most=10)
+    target_length_m: float = bounded(0.30, above=0, at_most=10)
     """Length of the parking box along the track; the car is inside while its centre is."""
-    car_mass_kg: float = 0.2
-    max_acceleration_m_per_s2: float = 1.0
+    car_mass_kg: float = bounded(0.2, above=0, at_most=1000)
+    max_acceleration_m_per_s2: float = bounded(1.0, at_least=0, at_most=100)
     """The car's acceleration at full tilt."""
-    drag_per_s: float = 1.0
+    drag_per_s: float = bounded(1.0, at_least=0, at_most=100)
     """Speed-proportional deceleration; top speed is max_acceleration / drag."""
-    parked_speed_m_per_s: float = 0.1
+    parked_speed_m_per_s: float = bounded(0.1, at_least=0, at_most=10)
     """The car counts as parked inside the box below this speed."""
-    distance_scale: float = 3.0
+    distance_scale: float = bounded(3.0, above=0, at_most=1000)
     """Steepness of D (the 3 in eq. 8)."""
-    car_distance_weight: float = 0.1
+    car_distance_weight: float = bounded(0.1, at_least=0, at_most=100)
     """Weight of the car-to-box term (the 1/10 in eq. 8)."""
-    stick_bonus: float = 0.8
-    parked_bonus: float = 8.0
-    episode_s: float = 10.0
-    car_min_start_distance_m: float = 0.0
+    stick_bonus: float = bounded(0.8, at_least=0, at_most=1000)
+    parked_bonus: float = bounded(8.0, at_least=0, at_most=1000)
+    episode_s: float = bounded(10.0, above=0, at_most=600)
+    car_min_start_distance_m: float = bounded(0.0, at_least=0, at_most=10)
     """The car starts at least this far from the box's centre (the paper: 0, anywhere). Above half
     the box's length the car never starts parked, which a training curriculum uses at first:
     otherwise a user learns early on that touching the stick loses the bonus it was given."""
 
     def __post_init__(self) -> None:
-        if self.target_length_m <= 0 or self.target_length_m >= self.track_length_m:
-            raise ValueError("need 0 < target_length_m < track_length_m")
+        check_bounds(self)
+        if self.target_length_m >= self.track_length_m:
+            raise ValueError("target_length_m must be shorter than track_length_m")
         if self.track_length_m <= 2 * car_track.CAR_SIZE_M[1]:
             raise ValueError("the track must be longer than the car")
-        if not 0 < self.stick_max_tilt_rad < math.pi / 2:
-            raise ValueError("stick_max_tilt_rad must lie in (0, π/2)")
-        for name in ("car_mass_kg", "episode_s", "stick_stiffness_nm_per_rad"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name} must be positive")
-        if self.drag_per_s < 0 or self.parked_speed_m_per_s < 0:
-            raise ValueError("drag_per_s and parked_speed_m_per_s must be >= 0")
         travel = car_track.car_travel_m(self.track_length_m)
         if not 0 <= self.car_min_start_distance_m < travel:
             raise ValueError(f"car_min_start_distance_m must lie in [0, {travel:.3f}) (the car's travel either way)")

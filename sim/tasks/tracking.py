@@ -29,6 +29,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sim.body import BodyLandmarks
+from sim.bounds import bounded, check_bounds
 from sim.physics import SimState
 from sim.tasks.base import TaskStep
 
@@ -41,31 +42,26 @@ class TrackingConfig:
     """Tracking task parameters; defaults are the paper's (§4.3.1). The plane's placement is fixed
     when the scene is built; the other fields may change between episodes (a curriculum)."""
 
-    plane_offset_forward_m: float = 0.55
+    plane_offset_forward_m: float = bounded(0.55, at_least=-2, at_most=2)
     """Distance of the target plane's centre in front of the shoulder (as in pointing)."""
-    plane_offset_right_m: float = 0.10
+    plane_offset_right_m: float = bounded(0.10, at_least=-2, at_most=2)
     """Distance of the target plane's centre to the right of the shoulder."""
-    plane_width_m: float = 0.60
-    plane_height_m: float = 0.60
-    target_radius_m: float = 0.05
-    sine_count: int = 5
+    plane_width_m: float = bounded(0.60, at_least=0, at_most=2)
+    plane_height_m: float = bounded(0.60, at_least=0, at_most=2)
+    target_radius_m: float = bounded(0.05, above=0, at_most=0.5)
+    sine_count: int = bounded(5, at_least=1, at_most=100)
     """Sine waves mixed per axis."""
-    amplitude_min: float = 1.0
-    amplitude_max: float = 5.0
+    amplitude_min: float = bounded(1.0, above=0, at_most=1000)
+    amplitude_max: float = bounded(5.0, above=0, at_most=1000)
     """Relative amplitudes are uniform in [amplitude_min, amplitude_max]."""
-    f_max_hz: float = 0.5
+    f_max_hz: float = bounded(0.5, at_least=0, at_most=10)
     """Frequencies are uniform in [0, f_max_hz]; 0 keeps the target still."""
-    episode_s: float = 10.0
+    episode_s: float = bounded(10.0, above=0, at_most=600)
 
     def __post_init__(self) -> None:
-        if self.sine_count < 1:
-            raise ValueError("sine_count must be >= 1")
-        if not 0 < self.amplitude_min <= self.amplitude_max:
-            raise ValueError("need 0 < amplitude_min <= amplitude_max")
-        if self.f_max_hz < 0:
-            raise ValueError("f_max_hz must be >= 0")
-        if self.target_radius_m <= 0 or self.episode_s <= 0:
-            raise ValueError("target_radius_m and episode_s must be positive")
+        check_bounds(self)
+        if self.amplitude_min > self.amplitude_max:
+            raise ValueError("amplitude_min must not exceed amplitude_max")
 
 
 @dataclass(frozen=True)

@@ -120,7 +120,7 @@ class CountingRng:
 
 
 def test_rejection_sampling_gives_up_after_max_tries():
-    config = PointingConfig(min_target_distance_m=10.0)  # impossible to satisfy
+    config = PointingConfig(min_target_distance_m=3.0)  # impossible on the 0.6 m plane
     task = PointingTask(config, landmarks())
     env = SimUserEnv(vision=False)
     rng = CountingRng()
