@@ -62,6 +62,8 @@ def _evaluate(args: argparse.Namespace) -> None:
     variant = args.task_variant or ("device" if args.device is not None else None)
     summary = evaluate(args.user, out, episodes=args.episodes, rate_hz=args.rate_hz, variant=variant,
                        seed=args.seed, task_params=task_params)  # fmt: skip
+    if "warnings" in summary:
+        print(f"simuser: warning: {summary['warnings']['message']}", file=sys.stderr)
     if "headline" in summary:  # the tasks beyond pointing word their own results
         print(f"{summary['headline']}; results in {out}")
         return

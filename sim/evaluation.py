@@ -14,12 +14,18 @@ summary and plots (paper §4.2).
   ``activation`` (26 muscles), ``target_m``, ``target_radius_m``, plus ``joint_names`` and
   ``muscle_names``;
 - ``model.mjb``: the compiled scene the episodes ran in (arm, task objects, device), for replay;
-- ``summary.json``: success rate, trial and movement times, Fitts fit (``fitts``: all hit trials,
+- ``summary.json``: ``warnings`` first when MuJoCo warned (:mod:`sim.monitor`: episodes affected, each
+  warning kind with its count and the joints it names, and a sentence for the designer), success rate,
+  trial and movement times, Fitts fit (``fitts``: all hit trials,
   the paper's method; ``fitts_between_targets``: without each episode's first trial, which starts
   from the resting arm, as ISO sequences do), effective throughput, effort, the minimum-jerk
   comparison, and the user, config, seed and library versions;
 - ``plots/``: ``fitts``, ``projected_by_width``, ``min_jerk`` and ``movement_time``, each as SVG and PNG;
 - ``report.html`` and ``report.pdf``: the figures, plots, device preview, config and versions (`sim.report`).
+
+An episode in which the simulation became unstable ends there; once more than half of the episodes were
+unstable, the evaluation fails with :class:`sim.monitor.UnstableSimulation`. A set ``stop`` flag ends it
+within a step with :class:`sim.monitor.EvaluationStopped`.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ import csv
 import dataclasses
 import json
 import pickle
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +51,7 @@ from sim.body import INDEPENDENT_JOINTS, MUSCLES, joint_name
 from sim.config import ConfigError, RunConfig, load_config, to_mapping
 from sim.env import SimUserEnv
 from sim.files import write_atomic
+from sim.monitor import EpisodeMonitor
 from sim.report import write_report
 from sim.scene import BODY_PREFIX
 from sim.training import CHECKPOINTS, FINAL_NORMALIZATION, FINAL_POLICY, latest_checkpoint, library_versions, make_env
@@ -132,6 +140,8 @@ class _Recorder:
         )}  # fmt: skip
         self._velocity = np.zeros(6)
         self.env_steps = 0
+        self.warnings: dict[str, Any] | None = None
+        """The ``warnings`` entry of ``summary.json`` (see :class:`sim.monitor.EpisodeMonitor`)."""
 
     def fingertip_position(self) -> np.ndarray:
         return self.env.data.site_xpos[self.fingertip].copy()
@@ -189,6 +199,7 @@ def run_episodes(
     *,
     task_params: dict[str, Any] | None = None,
     progress: EpisodeProgress | None = None,
+    stop: threading.Event | None = None,
 ) -> _Recorder:
     params = {**user.config.task_params, **(task_params or {})}
     if variant is not None:
@@ -198,27 +209,33 @@ def run_episodes(
     env = make_env(user.config, action_rate_hz=rate_hz, task_params=params)
     recorder = _Recorder(env)
     period = env.control_period_s
-    for episode in range(episodes):
-        obs, _ = env.reset(seed=seed + episode)
-        time_s, trial_index = 0.0, 0
-        trial = recorder.open_trial(episode, trial_index, time_s)
-        recorder.record_step(trial, time_s)
-        terminated = truncated = False
-        while not (terminated or truncated):
-            action, _ = user.policy.predict(_normalize(user, obs), deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
-            time_s += period
-            recorder.env_steps += 1
-            trial.effort += info["effort"]
-            if info["hit"] or info["timeout"]:
-                recorder.record_step(trial, time_s)
-                recorder.close_trial(trial, time_s, bool(info["hit"]))
-                trial_index += 1
+    try:
+        with EpisodeMonitor(env.model, env.data, episodes, stop) as monitor:
+            for episode in range(episodes):
+                obs, _ = env.reset(seed=seed + episode)
+                time_s, trial_index = 0.0, 0
                 trial = recorder.open_trial(episode, trial_index, time_s)
-            recorder.record_step(trial, time_s)
-        if progress is not None:
-            progress(episode + 1, episodes)
-    env.close()
+                recorder.record_step(trial, time_s)
+                terminated = truncated = False
+                while not (terminated or truncated):
+                    action, _ = user.policy.predict(_normalize(user, obs), deterministic=True)
+                    obs, _, terminated, truncated, info = env.step(action)
+                    truncated = monitor.after_step() or truncated  # MuJoCo reset the simulation
+                    time_s += period
+                    recorder.env_steps += 1
+                    trial.effort += info["effort"]
+                    if info["hit"] or info["timeout"]:
+                        recorder.record_step(trial, time_s)
+                        recorder.close_trial(trial, time_s, bool(info["hit"]))
+                        trial_index += 1
+                        trial = recorder.open_trial(episode, trial_index, time_s)
+                    recorder.record_step(trial, time_s)
+                monitor.end_episode()
+                if progress is not None:
+                    progress(episode + 1, episodes)
+    finally:
+        env.close()
+    recorder.warnings = monitor.summary()
     return recorder
 
 
@@ -315,11 +332,13 @@ def evaluate(
     task_params: dict[str, Any] | None = None,
     device_preview: Path | None = None,
     progress: EpisodeProgress | None = None,
+    stop: threading.Event | None = None,
 ) -> dict[str, Any]:
     """Run ``episodes`` deterministic episodes and write the files described in the module docstring.
 
     ``task_params`` override the task parameters the user was trained with (a device and its
-    targets, for instance); ``device_preview`` is a PNG of the device, shown in the reports.
+    targets, for instance); ``device_preview`` is a PNG of the device, shown in the reports. Setting
+    ``stop`` ends the evaluation at the next step with :class:`sim.monitor.EvaluationStopped`.
     """
     if episodes < 1:
         raise ConfigError("episodes must be at least 1")
@@ -329,9 +348,11 @@ def evaluate(
         from sim.evaluations import evaluate_task  # it imports this module
 
         return evaluate_task(loaded, out_dir, episodes=episodes, rate_hz=rate_hz, seed=seed, variant=variant,
-                             task_params=task_params, device_preview=device_preview, progress=progress)  # fmt: skip
+                             task_params=task_params, device_preview=device_preview, progress=progress,
+                             stop=stop)  # fmt: skip
     out_dir.mkdir(parents=True, exist_ok=True)
-    recorder = run_episodes(loaded, episodes, rate_hz, variant, seed, task_params=task_params, progress=progress)
+    recorder = run_episodes(loaded, episodes, rate_hz, variant, seed, task_params=task_params, progress=progress,
+                            stop=stop)  # fmt: skip
 
     def write_trials(tmp: Path) -> None:
         with open(tmp, "w", newline="") as file:
@@ -355,6 +376,7 @@ def evaluate(
     rows = recorder.rows
     hits = [row for row in rows if row["hit"]]
     summary: dict[str, Any] = {
+        **({"warnings": recorder.warnings} if recorder.warnings else {}),
         "user": loaded.name,
         "episodes": episodes,
         "rate_hz": rate_hz,

@@ -1,6 +1,7 @@
 """The report of an evaluation folder: ``report.html`` (self-contained) and ``report.pdf``.
 
-Both show the headline figures of ``summary.json`` (success rate, trial and movement times, Fitts fit,
+Both show first, in a box, the ``warnings`` of ``summary.json`` when MuJoCo warned (an unstable device,
+see :mod:`sim.monitor`), then its headline figures (success rate, trial and movement times, Fitts fit,
 throughput, error rate, effort; or a task's own ``figures``), a histogram of the hit trials' movement times
 (drawn into ``plots/`` as ``movement_time.svg``/``.png`` if missing and the trials have movement times), every
 plot in ``plots/``, the device preview when there is one, and the config, seed and library versions.
@@ -73,6 +74,12 @@ def headline_figures(summary: dict[str, Any]) -> list[tuple[str, str]]:
     ]
 
 
+def warning_text(summary: dict[str, Any]) -> str | None:
+    """The designer's sentence of the summary's ``warnings`` entry; None when MuJoCo never warned."""
+    warnings = summary.get("warnings")
+    return str(warnings.get("message", "MuJoCo warned during the evaluation.")) if warnings else None
+
+
 def _hit_movement_times_s(trials_csv: Path) -> list[float] | None:
     """None for a table without movement times (the tasks beyond pointing)."""
     if not trials_csv.is_file():
@@ -111,6 +118,8 @@ def _html(summary: dict[str, Any], plot_svgs: list[Path], preview_png: bytes | N
     )
     config = escape(json.dumps(summary.get("config", {}), indent=2, sort_keys=True))
     task_params = escape(json.dumps(summary.get("task_params", {}), indent=2, sort_keys=True))
+    warning = warning_text(summary)
+    warning_box = f'<p class="warning"><strong>Warning:</strong> {escape(warning)}</p>' if warning else ""
     title = escape(f"Evaluation of {summary.get('user', 'a user')}")
     setup = escape(
         f"{summary.get('episodes', '?')} episodes at {summary.get('rate_hz', '?')} Hz, "
@@ -127,11 +136,13 @@ table {{ border-collapse: collapse; }}
 th, td {{ text-align: left; padding: 0.2em 1em 0.2em 0; border-bottom: 1px solid #ddd; }}
 figure {{ margin: 1em 0; }} figure svg {{ max-width: 100%; height: auto; }}
 pre {{ background: #f6f6f6; padding: 1em; overflow-x: auto; }}
+.warning {{ border: 2px solid #b00; background: #fdecea; padding: 0.6em 1em; }}
 </style>
 </head>
 <body>
 <h1>{title}</h1>
 <p>{setup}</p>
+{warning_box}
 <h2>Figures</h2>
 <table>
 {rows}
@@ -178,6 +189,8 @@ def _write_pdf(tmp: Path, summary: dict[str, Any], plot_pngs: list[Path], previe
     detail_lines = [
         wrapped for line in details.splitlines() for wrapped in textwrap.wrap(line, TEXT_WRAP_CHARS) or [""]
     ]
+    warning = warning_text(summary)
+    warning_lines = [*textwrap.wrap(f"WARNING: {warning}", TEXT_WRAP_CHARS), ""] if warning else []
     with PdfPages(tmp) as pdf:
         _text_page(
             pdf,
@@ -186,6 +199,7 @@ def _write_pdf(tmp: Path, summary: dict[str, Any], plot_pngs: list[Path], previe
                 f"{summary.get('episodes', '?')} episodes at {summary.get('rate_hz', '?')} Hz, "
                 f"variant {summary.get('variant', '?')}, seed {summary.get('seed', '?')}",
                 "",
+                *warning_lines,
                 *(f"{label:<{width}}  {value}" for label, value in figures),
             ],
         )

@@ -3,11 +3,13 @@ hands a user of one of these tasks to :func:`evaluate_task`."""
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sim.evaluations import choice_reaction, remote_driving, tracking
 from sim.evaluations.common import Progress, TaskEpisodes, check_options, full_summary, user_env, write_results
+from sim.monitor import EpisodeMonitor
 
 if TYPE_CHECKING:
     from sim.evaluation import User
@@ -31,11 +33,13 @@ def evaluate_task(
     task_params: dict[str, Any] | None = None,
     device_preview: Path | None = None,
     progress: Progress | None = None,
+    stop: threading.Event | None = None,
 ) -> dict[str, Any]:
     """Evaluate ``user`` on its task; the files written are described in the task's module.
 
     ``task_params`` override the trained task parameters; ``progress`` is called with (episodes
-    done, episodes in all) after each episode.
+    done, episodes in all) after each episode; setting ``stop`` ends the evaluation at the next step
+    with :class:`sim.monitor.EvaluationStopped`.
     """
     try:
         run_episodes = TASK_EVALUATIONS[user.config.task]
@@ -44,8 +48,12 @@ def evaluate_task(
         raise ValueError(f"no evaluation for task {user.config.task!r}; evaluated tasks: {valid}") from None
     check_options(user, episodes, variant)
     env = user_env(user, rate_hz, **(task_params or {}))
-    results = run_episodes(user, env, episodes=episodes, seed=seed, progress=progress, plots_dir=out_dir / "plots")
-    env.close()
-    summary = full_summary(user, rate_hz, seed, results)
+    try:
+        with EpisodeMonitor(env.model, env.data, episodes, stop) as monitor:
+            results = run_episodes(user, env, episodes=episodes, seed=seed, progress=progress, monitor=monitor,
+                                   plots_dir=out_dir / "plots")  # fmt: skip
+    finally:
+        env.close()
+    summary = full_summary(user, rate_hz, seed, results, monitor.summary())
     write_results(out_dir, env, results, summary, device_preview)
     return summary

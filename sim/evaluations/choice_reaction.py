@@ -28,6 +28,7 @@ import numpy as np
 
 from sim.env import SimUserEnv
 from sim.evaluations.common import Progress, StepLog, TaskResults, effort_summary, episode_steps, mean_or_none
+from sim.monitor import EpisodeMonitor
 from sim.plots import save_figure
 from sim.tasks.choice_reaction import BUTTON_COLOURS, ChoiceReactionTask
 
@@ -42,7 +43,14 @@ HISTOGRAM_BINS = 20
 
 
 def run_episodes(
-    user: User, env: SimUserEnv, *, episodes: int, seed: int, progress: Progress | None, plots_dir: Path
+    user: User,
+    env: SimUserEnv,
+    *,
+    episodes: int,
+    seed: int,
+    progress: Progress | None,
+    monitor: EpisodeMonitor,
+    plots_dir: Path,
 ) -> TaskResults:
     task = env.task
     assert isinstance(task, ChoiceReactionTask)
@@ -55,7 +63,7 @@ def run_episodes(
     episode_times: list[float] = []
     for episode in range(episodes):
         trial, onset, effort, time_s = 0, 0.0, 0.0, 0.0
-        for time_s, info in episode_steps(user, env, seed + episode):
+        for time_s, info in episode_steps(user, env, seed + episode, monitor):
             # The step that ends a trial belongs to it, though the screen already shows the next stimulus.
             stimulus = task.stimulus if info is None else int(info["stimulus"])
             pressed = -1 if info is None else int(info["pressed_button"])

@@ -9,8 +9,9 @@ Every evaluation writes into its folder:
   ``target_m``, ``target_radius_m`` — the keys of the pointing evaluation — plus the task's own
   keys, and ``joint_names`` and ``muscle_names``;
 - ``model.mjb``: the compiled scene the episodes ran in, for replay;
-- ``summary.json``: the task's figures (always ``trials`` and ``success_rate``, which the worker
-  reports, and ``headline``, one line for the command line), effort, user, config, seed and versions;
+- ``summary.json``: ``warnings`` first when MuJoCo warned (:mod:`sim.monitor`), the task's figures
+  (always ``trials`` and ``success_rate``, which the worker reports, and ``headline``, one line for the
+  command line), effort, user, config, seed and versions;
 - ``plots/`` with the task's figures, and ``report.html`` / ``report.pdf`` (:mod:`sim.report`).
 """
 
@@ -31,6 +32,7 @@ from sim.body import INDEPENDENT_JOINTS, MUSCLES, joint_name
 from sim.config import ConfigError, to_mapping
 from sim.env import SimUserEnv
 from sim.files import write_atomic
+from sim.monitor import EpisodeMonitor
 from sim.report import write_report
 from sim.scene import BODY_PREFIX
 from sim.training import library_versions, make_env
@@ -56,8 +58,12 @@ def user_env(user: User, rate_hz: float, **task_params: Any) -> SimUserEnv:
     return make_env(user.config, action_rate_hz=rate_hz, task_params={**user.config.task_params, **task_params})
 
 
-def episode_steps(user: User, env: SimUserEnv, seed: int) -> Iterator[tuple[float, dict[str, Any] | None]]:
-    """Run one deterministic episode; yield ``(time_s, info)`` after the reset (``info`` None) and after each step."""
+def episode_steps(
+    user: User, env: SimUserEnv, seed: int, monitor: EpisodeMonitor
+) -> Iterator[tuple[float, dict[str, Any] | None]]:
+    """Run one deterministic episode; yield ``(time_s, info)`` after the reset (``info`` None) and after each step.
+
+    The episode also ends at a step after which MuJoCo reset the unstable simulation (``monitor``)."""
     obs, _ = env.reset(seed=seed)
     yield 0.0, None
     steps, done = 0, False
@@ -66,8 +72,9 @@ def episode_steps(user: User, env: SimUserEnv, seed: int) -> Iterator[tuple[floa
         action, _ = user.policy.predict(normalized, deterministic=True)
         obs, _, terminated, truncated, info = env.step(action)
         steps += 1
-        done = terminated or truncated
+        done = monitor.after_step() or terminated or truncated
         yield steps * env.control_period_s, info
+    monitor.end_episode()
 
 
 class StepLog:
@@ -124,11 +131,19 @@ class TaskResults:
 
 
 class TaskEpisodes(Protocol):
-    """A task's evaluation: run ``episodes`` from ``seed`` on in ``env``, draw the task's figures into
-    ``plots_dir``, and call ``progress`` after each episode."""
+    """A task's evaluation: run ``episodes`` from ``seed`` on in ``env`` with :func:`episode_steps`, draw
+    the task's figures into ``plots_dir``, and call ``progress`` after each episode."""
 
     def __call__(
-        self, user: User, env: SimUserEnv, *, episodes: int, seed: int, progress: Progress | None, plots_dir: Path
+        self,
+        user: User,
+        env: SimUserEnv,
+        *,
+        episodes: int,
+        seed: int,
+        progress: Progress | None,
+        monitor: EpisodeMonitor,
+        plots_dir: Path,
     ) -> TaskResults: ...
 
 
@@ -139,9 +154,13 @@ def check_options(user: User, episodes: int, variant: str | None) -> None:
         raise ConfigError(f"task variants exist for pointing only, not for {user.config.task!r}")
 
 
-def full_summary(user: User, rate_hz: float, seed: int, results: TaskResults) -> dict[str, Any]:
-    """``summary.json``: the user and the options, the task's keys, then the config and the versions."""
+def full_summary(
+    user: User, rate_hz: float, seed: int, results: TaskResults, warnings: dict[str, Any] | None
+) -> dict[str, Any]:
+    """``summary.json``: MuJoCo's ``warnings`` if any, the user and the options, the task's keys, then the
+    config and the versions."""
     return {
+        **({"warnings": warnings} if warnings else {}),
         "user": user.name, "task": user.config.task, "episodes": results.episodes, "rate_hz": rate_hz, "seed": seed,
         **results.summary, "config": to_mapping(user.config), "versions": library_versions(),
     }  # fmt: skip

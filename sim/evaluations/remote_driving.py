@@ -32,6 +32,7 @@ import numpy as np
 
 from sim.env import SimUserEnv
 from sim.evaluations.common import Progress, StepLog, TaskResults, effort_summary, episode_steps, mean_or_none
+from sim.monitor import EpisodeMonitor
 from sim.plots import save_figure
 from sim.tasks.remote_driving import RemoteDrivingTask
 
@@ -49,7 +50,14 @@ STEP_EXTRAS = (
 
 
 def run_episodes(
-    user: User, env: SimUserEnv, *, episodes: int, seed: int, progress: Progress | None, plots_dir: Path
+    user: User,
+    env: SimUserEnv,
+    *,
+    episodes: int,
+    seed: int,
+    progress: Progress | None,
+    monitor: EpisodeMonitor,
+    plots_dir: Path,
 ) -> TaskResults:
     task = env.task
     assert isinstance(task, RemoteDrivingTask)
@@ -61,7 +69,7 @@ def run_episodes(
         parked_steps, steps, effort = 0, 0, 0.0
         car_start = box = 0.0
         parked = False
-        for time_s, info in episode_steps(user, env, seed + episode):
+        for time_s, info in episode_steps(user, env, seed + episode, monitor):
             fingertip = env.data.site_xpos[env._fingertip]
             car_box = abs(task.car_position_m - task.box_position_m)
             if info is None:

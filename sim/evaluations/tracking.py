@@ -30,6 +30,7 @@ import numpy as np
 
 from sim.env import SimUserEnv
 from sim.evaluations.common import Progress, StepLog, TaskResults, effort_summary, episode_steps, mean_or_none
+from sim.monitor import EpisodeMonitor
 from sim.plots import save_figure
 from sim.tasks.tracking import TrackingTask
 
@@ -46,7 +47,14 @@ TRIAL_COLUMNS = (
 
 
 def run_episodes(
-    user: User, env: SimUserEnv, *, episodes: int, seed: int, progress: Progress | None, plots_dir: Path
+    user: User,
+    env: SimUserEnv,
+    *,
+    episodes: int,
+    seed: int,
+    progress: Progress | None,
+    monitor: EpisodeMonitor,
+    plots_dir: Path,
 ) -> TaskResults:
     per_frequency = math.ceil(episodes / len(F_MAX_HZ))
     total = per_frequency * len(F_MAX_HZ)
@@ -60,7 +68,7 @@ def run_episodes(
         env.update_task_config(f_max_hz=f_max)
         for _ in range(per_frequency):
             distances, effort, first_inside = [], 0.0, None
-            for time_s, info in episode_steps(user, env, seed + episode):
+            for time_s, info in episode_steps(user, env, seed + episode, monitor):
                 distance = float(np.linalg.norm(env.data.site_xpos[env._fingertip] - task.target_position))
                 log.record(
                     episode, level, time_s, task.target_position, radius, f_max_hz=f_max, distance_to_centre_m=distance

@@ -1,5 +1,7 @@
 import csv
 import json
+import logging
+import threading
 
 import mujoco
 import numpy as np
@@ -8,6 +10,7 @@ import pytest
 from sim.analysis import fit_fitts
 from sim.config import ConfigError, PerceptionSettings
 from sim.evaluation import TRIAL_COLUMNS, evaluate, learning_curve
+from sim.monitor import EvaluationStopped, UnstableSimulation
 from tests.sim.helpers import tiny_trained_run
 
 
@@ -48,6 +51,7 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
     assert np.diff(trajectories["time_s"][first_trial]) == pytest.approx(0.01, abs=1e-5)
 
     saved = json.loads((tmp_path / "summary.json").read_text())
+    assert "warnings" not in saved  # MuJoCo never warned
     assert saved["trials"] == 6 and saved["success_rate"] == summary["success_rate"]
     assert saved["success_rate"] == sum(int(row["hit"]) for row in rows) / 6
     for key in ("mean_trial_time_s", "fitts", "throughput", "effort", "config", "versions", "seed"):
@@ -119,3 +123,58 @@ def test_evaluate_command_on_a_device_points_at_its_target_sites(briefly_trained
     )
     assert main([*argv[:-4], "--device", str(tmp_path / "missing.xml")]) == 1
     assert "no device file" in capsys.readouterr().err
+
+
+class StopAfter(threading.Event):
+    """A stop flag that reads as set from its ``checks + 1``-th check on: set in the middle of an episode."""
+
+    def __init__(self, checks: int):
+        super().__init__()
+        self.checks_left = checks
+        self.checked = 0
+
+    def is_set(self) -> bool:
+        self.checked += 1
+        return self.checked > self.checks_left
+
+
+def test_setting_stop_mid_episode_ends_the_evaluation_at_the_next_step(briefly_trained, tmp_path):
+    stop, progress = StopAfter(20), []
+    with pytest.raises(EvaluationStopped, match="stopped in episode 1 of 2"):
+        evaluate(briefly_trained, tmp_path, episodes=2, rate_hz=100, stop=stop,
+                 progress=lambda done, total: progress.append(done))  # fmt: skip
+    assert stop.checked == 21  # checked at every step, and no step after it read as set
+    assert progress == []  # still in the first episode (3 targets take at least 150 steps)
+    assert not (tmp_path / "summary.json").exists()
+
+
+def test_setting_stop_ends_another_tasks_evaluation_too(tmp_path):
+    stop = StopAfter(5)
+    with pytest.raises(EvaluationStopped, match="stopped in episode 1 of 4"):
+        evaluate("tracking", tmp_path, episodes=4, rate_hz=100, stop=stop)
+    assert stop.checked == 6
+    assert not (tmp_path / "summary.json").exists()
+
+
+def test_an_unstable_device_fails_the_evaluation_with_one_line(briefly_trained, tmp_path, caplog):
+    from tests.sim.test_pointing import PANEL_XML
+
+    # The dial's spring is a million times too stiff for its 33 g: the first step's acceleration is
+    # beyond MuJoCo's limit, and MuJoCo resets the whole simulation, arm included.
+    device = tmp_path / "stiff_dial.xml"
+    device.write_text(PANEL_XML.replace('axis="1 0 0"/>', 'axis="1 0 0" stiffness="1e12" springref="0.5"/>'))
+    with caplog.at_level(logging.WARNING, logger="sim.monitor"), pytest.raises(UnstableSimulation) as raised:
+        evaluate(briefly_trained, tmp_path / "out", episodes=4, rate_hz=100,
+                 task_params={"device_path": str(device), "variant": "device"})  # fmt: skip
+    assert str(raised.value) == (
+        "the simulation is unstable: MuJoCo had to reset it in 3 of 3 episodes (NaN, infinite or huge "
+        "acceleration at joint 'pointing/device/dial'); check the device's masses, inertias, stiffness and "
+        "damping: a stiff spring on a light body needs more damping or armature"
+    )
+    # One line per episode, each ended at its first step, instead of a line per step.
+    assert [record.getMessage() for record in caplog.records] == [
+        f"episode {n}: MuJoCo warned (bad_qacc in 1 of 1 steps at joint 'pointing/device/dial'), "
+        "unstable: it ended there"
+        for n in range(3)
+    ]
+    assert not (tmp_path / "out" / "summary.json").exists()

@@ -63,3 +63,20 @@ def test_png_header_names_the_image_size() -> None:
 
     png = encode_png(np.zeros((3, 5, 3), dtype=np.uint8))
     assert struct.unpack(">II", png[16:24]) == (5, 3)
+
+
+def test_report_puts_mujocos_warning_first(tmp_path: Path) -> None:
+    message = "The simulation was unstable in 1 of 2 episodes (NaN at joint 'pointing/device/<dial>')."
+    folder = results_folder(tmp_path)
+    (folder / "summary.json").write_text(json.dumps({"warnings": {"message": message}, **SUMMARY}))
+    html_path, pdf_path = write_report(folder)
+    page = html_path.read_text()
+    box = '<p class="warning"><strong>Warning:</strong> The simulation was unstable in 1 of 2 episodes'
+    assert box in page and "&lt;dial&gt;" in page
+    assert page.index(box) < page.index("<h2>Figures</h2>")
+    assert pdf_path.read_bytes().startswith(b"%PDF")
+
+
+def test_report_without_warnings_has_no_warning_box(tmp_path: Path) -> None:
+    html_path, _ = write_report(results_folder(tmp_path))
+    assert 'class="warning"' not in html_path.read_text().split("</style>")[1]
