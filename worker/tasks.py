@@ -26,6 +26,7 @@ from backend.services.devices import PREVIEW_SUFFIX
 from backend.storage import ArtifactStore
 from sim.config import ConfigError, RunConfig, from_mapping
 from sim.evaluation import SHIPPED_USERS, evaluate, shipped_users
+from sim.monitor import EvaluationStopped
 from sim.training import Progress, latest_checkpoint, train
 from worker.app import RUN_JOB, WorkerApp
 from worker.files import JobFiles
@@ -146,7 +147,7 @@ def run_job(self: JobTask, job_id: str) -> None:
                 _train(claim, files, beat)
             else:
                 _evaluate(claim, files, beat, sessions, app.settings.artifacts_dir)
-        except _Stopped:
+        except (_Stopped, EvaluationStopped):
             pass  # cancelled: `finish` keeps the job cancelled and stamps its end
         except SoftTimeLimitExceeded:
             status, error = JobStatus.FAILED, f"ran past the soft time limit of {soft_limit_s:g} s"
@@ -219,6 +220,7 @@ def _evaluate(
         task_params=task_params,
         device_preview=device_preview,
         progress=record_episode,
+        stop=beat.stop,
     )
     beat.record(trials=summary["trials"], success_rate=summary["success_rate"])
 
