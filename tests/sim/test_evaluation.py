@@ -32,6 +32,9 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
         assert float(row["distance_m"]) == pytest.approx(np.linalg.norm(target - start))
         assert 0.1 <= float(row["width_m"]) <= 0.3
         assert 0 < float(row["movement_time_s"]) <= float(row["trial_time_s"]) <= 4.0 + 1e-6
+        # A hit's movement ends where its dwell began; a miss moves until the timeout.
+        dwell_s = float(row["trial_time_s"]) - float(row["movement_time_s"])
+        assert dwell_s == pytest.approx(0.5 if row["hit"] == "1" else 0.0, abs=1e-9)
 
     trajectories = np.load(tmp_path / "trajectories.npz")
     steps = len(trajectories["time_s"])
@@ -51,6 +54,7 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
     assert np.diff(trajectories["time_s"][first_trial]) == pytest.approx(0.01, abs=1e-5)
 
     saved = json.loads((tmp_path / "summary.json").read_text())
+    assert saved["task_params"]["dwell_time_s"] == 0.5
     assert "warnings" not in saved  # MuJoCo never warned
     assert saved["trials"] == 6 and saved["success_rate"] == summary["success_rate"]
     assert saved["success_rate"] == sum(int(row["hit"]) for row in rows) / 6
@@ -123,6 +127,17 @@ def test_evaluate_command_on_a_device_points_at_its_target_sites(briefly_trained
     )
     assert main([*argv[:-4], "--device", str(tmp_path / "missing.xml")]) == 1
     assert "no device file" in capsys.readouterr().err
+
+
+def test_a_hits_movement_time_is_its_trial_time_less_the_dwell(tmp_path):
+    # The shipped user hits nearly every target; the briefly trained one above mostly times out.
+    evaluate("pointing", tmp_path, episodes=2, rate_hz=100, task_params={"targets_per_episode": 3, "dwell_time_s": 0.3})
+    with open(tmp_path / "trials.csv") as file:
+        rows = list(csv.DictReader(file))
+    assert len(rows) == 6 and sum(row["hit"] == "1" for row in rows) >= 4
+    for row in rows:
+        dwell_s = float(row["trial_time_s"]) - float(row["movement_time_s"])
+        assert dwell_s == pytest.approx(0.3 if row["hit"] == "1" else 0.0, abs=1e-9)
 
 
 class StopAfter(threading.Event):
