@@ -27,6 +27,7 @@ from core.queue import RUN_JOB
 from core.storage import PREVIEW_SUFFIX, ArtifactStore
 from sim.config import ConfigError, RunConfig, from_mapping
 from sim.evaluation import SHIPPED_USERS, evaluate, shipped_users
+from sim.monitor import EvaluationStopped
 from sim.training import Progress, latest_checkpoint, train
 from worker.app import WorkerApp
 from worker.jobs import Claim, Standing, claim_job, fail_if_running, finish, heartbeat, one_line, without_paths
@@ -146,7 +147,7 @@ def run_job(self: JobTask, job_id: str) -> None:
                 _train(claim, files, beat, sessions, app.settings.artifacts_dir)
             else:
                 _evaluate(claim, files, beat, sessions, app.settings.artifacts_dir)
-        except _Stopped:
+        except (_Stopped, EvaluationStopped):
             pass  # cancelled: `finish` keeps the job cancelled and stamps its end
         except SoftTimeLimitExceeded:
             status, error = JobStatus.FAILED, f"ran past the soft time limit of {soft_limit_s:g} s"
@@ -237,6 +238,7 @@ def _evaluate(
         task_params=task_params,
         device_preview=device_preview,
         progress=record_episode,
+        stop=beat.stop,
     )
     beat.record(trials=summary["trials"], success_rate=summary["success_rate"])
 
