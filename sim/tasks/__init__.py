@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from sim.perception import VisionConfig
+from sim.registration import ENV_IDS
+from sim.schema import config_schema
 from sim.tasks.base import Task, TaskStep
 from sim.tasks.choice_reaction import ChoiceReactionConfig, ChoiceReactionTask
 from sim.tasks.pointing import PointingConfig, PointingTask
@@ -19,6 +22,28 @@ class TaskEntry:
     default_vision: VisionConfig | None
     """Vision the paper gives this task; ``None`` for none."""
     default_tactile: bool
+    title: str = ""
+    """The task's name for people."""
+    job_parameters: tuple[str, ...] = ()
+    """Fields of ``config_class`` an evaluation job may set instead of the trained user's values."""
+    takes_devices: bool = False
+    """Whether an evaluation may place a designer's device in the scene (its ``target*`` sites as targets)."""
+
+    def describe(self, name: str) -> dict[str, Any]:
+        """What the platform shows of the task (``python -m sim.tasks``): its parameters as JSON Schema, those
+        a job may set, and its variants."""
+        parameters = config_schema(self.config_class)
+        variants = parameters["properties"].get("variant", {}).get("enum", [])
+        return {
+            "name": name,
+            "title": self.title or name.replace("_", " ").capitalize(),
+            "env_id": ENV_IDS[name],
+            "description": parameters["description"],
+            "parameters": parameters,
+            "job_parameters": config_schema(self.config_class, self.job_parameters),
+            "variants": variants,
+            "takes_devices": self.takes_devices,
+        }
 
 
 TASKS: dict[str, TaskEntry] = {
@@ -27,6 +52,18 @@ TASKS: dict[str, TaskEntry] = {
         task_class=PointingTask,
         default_vision=VisionConfig(channels=("depth",)),
         default_tactile=False,
+        title="Pointing",
+        job_parameters=(
+            "dwell_time_s",
+            "trial_timeout_s",
+            "targets_per_episode",
+            "target_radius_min_m",
+            "target_radius_max_m",
+            "iso_target_count",
+            "iso_target_radius_m",
+            "iso_circle_radius_m",
+        ),
+        takes_devices=True,
     ),
     "tracking": TaskEntry(
         config_class=TrackingConfig,
@@ -59,4 +96,9 @@ def task_entry(name: str) -> TaskEntry:
         raise ValueError(f"unknown task {name!r}; valid tasks: {', '.join(sorted(TASKS))}") from None
 
 
-__all__ = ["TASKS", "Task", "TaskEntry", "TaskStep", "task_entry"]
+def describe_tasks() -> list[dict[str, Any]]:
+    """Every task as `TaskEntry.describe` shows it, by name."""
+    return [TASKS[name].describe(name) for name in sorted(TASKS)]
+
+
+__all__ = ["TASKS", "Task", "TaskEntry", "TaskStep", "describe_tasks", "task_entry"]
