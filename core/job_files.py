@@ -10,6 +10,7 @@ from pathlib import Path
 SUMMARY = "summary.json"
 TRIALS = "trials.csv"
 TRAJECTORIES = "trajectories.npz"
+MODEL = "model.mjb"
 PLOTS = "plots"
 REPORT_HTML = "report.html"
 REPORT_PDF = "report.pdf"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 import tempfile
@@ -21,6 +22,8 @@ class ArtifactKind(StrEnum):
     """The folders of the artifact store."""
 
     DEVICES = "devices"
+    SHARED = "shared"
+    """Files kept once by their content (SHA-256), linked into every job folder that holds them."""
 
 
 class ArtifactStore:
@@ -51,6 +54,31 @@ class ArtifactStore:
         for suffix in sidecar_suffixes:
             self.beside(key, suffix).unlink(missing_ok=True)
         self.path(key).unlink(missing_ok=True)
+
+    def share(self, path: Path) -> Path:
+        """Keep ``path`` once by its content: the first file with these bytes moves into the shared folder, and
+        ``path`` becomes a hard link to it, as does every later file with the same bytes (an evaluation's
+        compiled scene, the same for every evaluation of one user on one device). Where the filesystem has no
+        hard links the file stays as it is. Returns the shared file (or ``path``)."""
+        digest = hashlib.sha256()
+        with path.open("rb") as file:
+            for chunk in iter(lambda: file.read(1 << 20), b""):
+                digest.update(chunk)
+        shared = self.root / ArtifactKind.SHARED.value / digest.hexdigest()
+        shared.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            if not shared.exists():
+                os.link(path, shared)
+                return shared
+            if shared.samefile(path):
+                return shared
+            # Through a temporary link beside it, so that ``path`` is never missing for a reader.
+            temporary = path.with_name(f".sharing-{uuid.uuid4().hex}")
+            os.link(shared, temporary)
+            os.replace(temporary, path)
+        except OSError:
+            return path
+        return shared
 
     def path(self, key: str) -> Path:
         """The file of ``key``; raises `ValueError` for anything `put` could not have made."""

@@ -21,7 +21,7 @@ from celery.exceptions import SoftTimeLimitExceeded, TimeLimitExceeded
 from sqlalchemy.exc import OperationalError, SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
-from core.job_files import JobFiles
+from core.job_files import MODEL, JobFiles
 from core.models import Device, Job, JobKind, JobStatus
 from core.queue import RUN_JOB
 from core.storage import PREVIEW_SUFFIX, ArtifactStore
@@ -240,6 +240,8 @@ def _evaluate(
         progress=record_episode,
         stop=beat.stop,
     )
+    # The compiled scene is tens of megabytes and the same for every evaluation of a user on a device: kept once.
+    ArtifactStore(artifacts_dir).share(files.result(MODEL))
     beat.record(trials=summary["trials"], success_rate=summary["success_rate"])
 
 

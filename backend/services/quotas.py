@@ -42,15 +42,19 @@ class Quotas:
         )
 
 
-def _tree_bytes(folder: Path) -> int:
-    """Bytes of the files under ``folder`` (0 if there is none); links are not followed."""
+def _tree_bytes(folder: Path, seen: set[tuple[int, int]]) -> int:
+    """Bytes of the files under ``folder`` (0 if there is none) not in ``seen`` (device and inode), which
+    gains them: a file shared by hard links counts once. Links are not followed."""
     total = 0
     for root, _dirs, files in os.walk(folder):
         for name in files:
             try:
-                total += os.lstat(os.path.join(root, name)).st_size
+                status = os.lstat(os.path.join(root, name))
             except FileNotFoundError:
                 continue  # removed while we counted
+            if (status.st_dev, status.st_ino) not in seen:
+                seen.add((status.st_dev, status.st_ino))
+                total += status.st_size
     return total
 
 
@@ -58,7 +62,8 @@ def storage_bytes(session: Session, artifacts_dir: Path, owner_id: int) -> int:
     """What ``owner_id`` stores: their uploads and every file their jobs wrote."""
     uploads = session.scalar(select(func.coalesce(func.sum(Device.size_bytes), 0)).where(Device.owner_id == owner_id))
     job_ids = session.scalars(select(Job.id).where(Job.owner_id == owner_id)).all()
-    return int(uploads or 0) + sum(_tree_bytes(JobFiles.of(artifacts_dir, job_id).root) for job_id in job_ids)
+    seen: set[tuple[int, int]] = set()
+    return int(uploads or 0) + sum(_tree_bytes(JobFiles.of(artifacts_dir, job_id).root, seen) for job_id in job_ids)
 
 
 def _size(size_bytes: int) -> str:

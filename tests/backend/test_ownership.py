@@ -22,9 +22,11 @@ from backend.services.jobs import JobRejected, Limits, request_problems, submit_
 from backend.services.quotas import QuotaExceeded, Quotas, check_job, storage_bytes
 from backend.services.trained_users import trained_users
 from backend.services.users import create_user
+from core.job_files import JobFiles
 from core.models import Device, Job, JobKind, JobStatus
 from core.queue import JobQueue
 from core.settings import Settings
+from core.storage import ArtifactStore
 from tests.backend.conftest import REPO_ROOT
 
 #: A queue no rejected job reaches; a job that got through would fail on it.
@@ -183,3 +185,16 @@ def test_quotas_bound_a_users_jobs_episodes_steps_and_storage(
             kind=JobKind.EVALUATE,
             episodes=1,
         )
+
+
+def test_a_file_shared_between_jobs_counts_once(submit: Submit, owners: dict[str, Any], settings: Settings) -> None:
+    store = ArtifactStore(settings.artifacts_dir)
+    jobs = [Job(owner_id=owners["bob"], kind=JobKind.EVALUATE.value, config={}) for _ in range(3)]
+    submit.session.add_all(jobs)
+    submit.session.commit()
+    for job in jobs:
+        model = JobFiles.of(settings.artifacts_dir, job.id).result("model.mjb")
+        model.parent.mkdir(parents=True)
+        model.write_bytes(b"m" * 5000)
+        store.share(model)
+    assert storage_bytes(submit.session, settings.artifacts_dir, owners["bob"]) == 5000
