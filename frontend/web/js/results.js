@@ -47,6 +47,14 @@ function missingNotes(summary) {
   ].filter(Boolean);
 }
 
+/** The simulation's own warning (MuJoCo had to reset it, or warned), as the summary states it; null if none. */
+export function simulationWarning(summary) {
+  const warnings = summary.warnings;
+  if (!warnings?.message) return null;
+  return h('div', { class: 'error', role: 'alert', dataset: { warning: 'simulation' } },
+    h('strong', {}, 'Warning: '), warnings.message);
+}
+
 /** The headline figures as a definition list; each value carries data-figure and data-value. */
 export function figuresList(summary) {
   return h('div', {},

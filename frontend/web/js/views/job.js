@@ -121,6 +121,7 @@ async function renderResults(container, job, signal) {
   replace(figures,
     h('h2', { id: 'figures-heading' }, 'Results'),
     h('p', { class: 'muted' }, `${summary.episodes} episodes of ${summary.user} at ${summary.rate_hz} Hz, ${summary.variant} targets, seed ${summary.seed}.`),
+    simulationWarning(summary),
     figuresList(summary),
     h('div', { class: 'actions' },
       replayButton,
