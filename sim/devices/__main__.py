@@ -1,0 +1,5 @@
+import sys
+
+from sim.devices.mjcf import main
+
+sys.exit(main())
