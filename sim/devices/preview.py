@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import struct
-import zlib
+import io
 from typing import Any
 
 import numpy as np
+from PIL import Image
 
 from sim.devices.compile import DeviceSummary, compile_model
-
-_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-_PNG_IHDR = struct.Struct(">8x4x4sII")
 
 PREVIEW_SIZE_PX = (480, 360)
 """Width and height of the preview image stored with an upload."""
@@ -25,24 +22,21 @@ PREVIEW_MIN_RADIUS_M = 0.01
 """Smallest framed radius, so that a point-sized device still gets a sensible camera."""
 
 
-def encode_png(rgb: Any) -> bytes:
-    """An (H, W, 3) uint8 image as PNG bytes (8-bit RGB, no filtering), without an imaging library."""
-    height, width, _ = rgb.shape
-    raw = b"".join(b"\0" + rgb[row].tobytes() for row in range(height))
-
-    def chunk(kind: bytes, body: bytes) -> bytes:
-        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
-
-    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
-    return _PNG_SIGNATURE + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
+def encode_png(rgb: np.ndarray) -> bytes:
+    """An (H, W, 3) uint8 image as PNG bytes (8-bit RGB)."""
+    buffer = io.BytesIO()
+    Image.fromarray(rgb).save(buffer, format="PNG")
+    return buffer.getvalue()
 
 
 def png_size(png: bytes) -> tuple[int, int] | None:
     """(width, height) from a PNG's header, or None when ``png`` is not a PNG."""
-    if not png.startswith(_PNG_SIGNATURE) or len(png) < _PNG_IHDR.size:
+    try:
+        # Opening reads the header only; the pixels stay undecoded.
+        with Image.open(io.BytesIO(png), formats=["PNG"]) as image:
+            return image.size
+    except (OSError, Image.DecompressionBombError):
         return None
-    chunk_type, width, height = _PNG_IHDR.unpack_from(png)
-    return (width, height) if chunk_type == b"IHDR" else None
 
 
 def render_png(model: Any, data: Any, summary: DeviceSummary, width: int, height: int) -> bytes:

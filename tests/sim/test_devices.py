@@ -17,6 +17,8 @@ from sim.devices import (
     check_mjcf,
     compile_device,
     compile_in_child,
+    encode_png,
+    png_size,
     read_bundle,
     render_preview,
     validate_device,
@@ -295,14 +297,29 @@ def test_command_line_prints_summary_or_one_error_line(tmp_path):
 
 def test_preview_of_a_tiny_device_is_a_picture_of_the_asked_size() -> None:
     import numpy as np
-    from matplotlib.image import imread
+    from PIL import Image
 
     png = render_preview({"panel.xml": PANEL_XML}, "panel.xml", width=64, height=48)
-    assert png.startswith(b"\x89PNG\r\n\x1a\n")
-    assert struct.unpack(">II", png[16:24]) == (64, 48)
-    pixels = imread(io.BytesIO(png))
+    with Image.open(io.BytesIO(png)) as image:
+        image.verify()  # every chunk's checksum, and the chunks in a valid order
+    with Image.open(io.BytesIO(png)) as image:
+        assert (image.format, image.mode, image.size) == ("PNG", "RGB", (64, 48))
+        pixels = np.asarray(image)
     assert pixels.shape == (48, 64, 3)
-    assert np.ptp(pixels) > 0.1
+    assert np.ptp(pixels) > 25  # the device stands out from the background
+
+
+def test_png_encoding_round_trips_and_png_size_reads_the_header() -> None:
+    import numpy as np
+    from PIL import Image
+
+    rgb = np.arange(4 * 6 * 3, dtype=np.uint8).reshape(4, 6, 3)
+    png = encode_png(rgb[::-1])  # a flipped view, as renderers return
+    with Image.open(io.BytesIO(png)) as image:
+        np.testing.assert_array_equal(np.asarray(image), rgb[::-1])
+    assert png_size(png) == (6, 4)
+    assert png_size(png[:20]) is None  # cut inside the header
+    assert png_size(b"GIF89a" + bytes(30)) is None
 
 
 def test_validation_returns_the_summary_and_a_preview_from_one_child() -> None:
