@@ -8,8 +8,10 @@
   steps/s and the current curriculum parameters);
 - ``policy.zip`` and ``vecnormalize.pkl`` when training finishes.
 
-Extension happens through callbacks only: progress hooks, a cooperative stop flag, checkpoints,
-the metrics log and the curriculum are each one callback.
+Extension happens through callbacks only, each a small stable-baselines3 callback composed in a
+``CallbackList``: the curriculum, the episode statistics, the metrics log with the progress hooks,
+checkpoints and the cooperative stop flag. Starting from a trained user's weights (``init_from``)
+is :mod:`sim.transfer`'s.
 """
 
 from __future__ import annotations
@@ -190,62 +192,101 @@ class Progress:
 ProgressHook = Callable[[Progress], None]
 
 
-class TrainingCallback(BaseCallback):
-    """Episode statistics, metrics log, progress hooks, curriculum, checkpoints and the stop flag."""
+class CurriculumCallback(BaseCallback):
+    """Sets the envs' task parameters to the curriculum's at the start of training and of every rollout."""
 
-    def __init__(self, config: RunConfig, run_dir: Path, hooks: list[ProgressHook], stop: threading.Event | None):
+    def __init__(self, curriculum: Curriculum):
         super().__init__()
-        self.config = config
-        self.run_dir = run_dir
-        self.hooks = hooks
-        self.stop = stop
-        self.curriculum = Curriculum(config.curriculum)
-        self.stopped = False
-        self._hits: np.ndarray | None = None
-        self._targets: np.ndarray | None = None
-        self._returns: list[float] = []
-        self._lengths: list[int] = []
-        self._success: list[float] = []
-        self._last_checkpoint = 0
-        # Step and time at the previous rollout's end: the rate between two ends includes the update.
-        self._previous_report = (0, time.perf_counter())
-        self._applied_params: dict[str, Any] = {}
+        self.curriculum = curriculum
+        self.applied_params: dict[str, Any] = {}
+        """The task parameters last set, for the metrics log."""
+
+    def _apply(self) -> None:
+        params = self.curriculum.params_at(self.num_timesteps)
+        if params and params != self.applied_params:
+            self.training_env.env_method("update_task_config", **params)
+            self.applied_params = params
 
     def _on_training_start(self) -> None:
-        n = self.training_env.num_envs
-        self._hits, self._targets = np.zeros(n), np.zeros(n)
-        self._last_checkpoint = self.num_timesteps
-        self._previous_report = (self.num_timesteps, time.perf_counter())
-        self._apply_curriculum()
-
-    def _apply_curriculum(self) -> None:
-        params = self.curriculum.params_at(self.num_timesteps)
-        if params and params != self._applied_params:
-            self.training_env.env_method("update_task_config", **params)
-            self._applied_params = params
+        self._apply()
 
     def _on_rollout_start(self) -> None:
-        self._apply_curriculum()
+        self._apply()
 
     def _on_step(self) -> bool:
-        assert self._hits is not None and self._targets is not None
+        return True
+
+
+class EpisodeStatsCallback(BaseCallback):
+    """Return, length and success rate of every finished episode, for whichever callback reports them.
+
+    An episode's success rate is its hits over its trials, counted from the task's trial events in ``info``:
+    a trial ends with a hit, a timeout or (choice reaction) a press of the wrong button.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.returns: list[float] = []
+        self.lengths: list[int] = []
+        self.success_rates: list[float] = []
+        self._hits = np.zeros(0)
+        self._trials = np.zeros(0)
+
+    def _on_training_start(self) -> None:
+        self._hits, self._trials = np.zeros(self.training_env.num_envs), np.zeros(self.training_env.num_envs)
+
+    def _on_step(self) -> bool:
         for index, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
             self._hits[index] += bool(info.get("hit"))
-            # A trial ends with a hit, a timeout or (choice reaction) a press of the wrong button.
-            self._targets[index] += bool(info.get("hit") or info.get("timeout") or info.get("wrong_press"))
+            self._trials[index] += bool(info.get("hit") or info.get("timeout") or info.get("wrong_press"))
             if done:
                 if "episode" in info:
-                    self._returns.append(float(info["episode"]["r"]))
-                    self._lengths.append(int(info["episode"]["l"]))
-                if self._targets[index]:
-                    self._success.append(self._hits[index] / self._targets[index])
-                self._hits[index] = self._targets[index] = 0
-        if self.num_timesteps - self._last_checkpoint >= self.config.training.checkpoint_every_steps:
-            save_checkpoint(self.model, self.run_dir)
-            self._last_checkpoint = self.num_timesteps
-        if self.stop is not None and self.stop.is_set():
-            self.stopped = True
-            return False
+                    self.returns.append(float(info["episode"]["r"]))
+                    self.lengths.append(int(info["episode"]["l"]))
+                if self._trials[index]:
+                    self.success_rates.append(self._hits[index] / self._trials[index])
+                self._hits[index] = self._trials[index] = 0
+        return True
+
+    def recent(self, episodes: int = 100) -> dict[str, Any]:
+        """Means over the last ``episodes`` finished episodes (None before the first), and the episodes so far."""
+        recent = slice(-episodes, None)
+        return {
+            "episode_return": _mean(self.returns[recent]),
+            "success_rate": _mean(self.success_rates[recent]),
+            "episode_length": _mean(self.lengths[recent]),
+            "episodes": len(self.returns),
+        }
+
+
+def _mean(values: list) -> float | None:
+    return round(float(np.mean(values)), 4) if values else None
+
+
+class MetricsCallback(BaseCallback):
+    """At every rollout's end, one line of ``metrics.jsonl`` and a :class:`Progress` for each hook."""
+
+    def __init__(
+        self,
+        run_dir: Path,
+        total_steps: int,
+        hooks: list[ProgressHook],
+        episodes: EpisodeStatsCallback,
+        curriculum: CurriculumCallback,
+    ):
+        super().__init__()
+        self.path = run_dir / METRICS
+        self.total_steps = total_steps
+        self.hooks = hooks
+        self.episodes = episodes
+        self.curriculum = curriculum
+        # Step and time at the previous rollout's end: the rate between two ends includes the update.
+        self._previous_report = (0, time.perf_counter())
+
+    def _on_training_start(self) -> None:
+        self._previous_report = (self.num_timesteps, time.perf_counter())
+
+    def _on_step(self) -> bool:
         return True
 
     def _on_rollout_end(self) -> None:
@@ -253,29 +294,57 @@ class TrainingCallback(BaseCallback):
         now = time.perf_counter()
         steps_per_s = (self.num_timesteps - start_step) / max(now - start_time, 1e-9)
         self._previous_report = (self.num_timesteps, now)
-        recent = slice(-100, None)
         metrics: dict[str, Any] = {
             "step": self.num_timesteps,
             "time_s": round(time.time(), 3),
-            "episode_return": _mean(self._returns[recent]),
-            "success_rate": _mean(self._success[recent]),
-            "episode_length": _mean(self._lengths[recent]),
-            "episodes": len(self._returns),
+            **self.episodes.recent(),
             "steps_per_s": round(steps_per_s, 1),
-            **{f"curriculum_{k}": v for k, v in self._applied_params.items()},
+            **{f"curriculum_{k}": v for k, v in self.curriculum.applied_params.items()},
         }
-        with open(self.run_dir / METRICS, "a") as log:
+        with open(self.path, "a") as log:
             log.write(json.dumps(metrics) + "\n")
-        total = self.config.training.total_steps
         # The last rollout may overshoot total_steps (whole rollouts only): nothing is left then.
-        eta = max(0, total - self.num_timesteps) / steps_per_s if steps_per_s > 0 else math.inf
-        progress = Progress(self.num_timesteps, total, steps_per_s, eta, metrics)
+        eta = max(0, self.total_steps - self.num_timesteps) / steps_per_s if steps_per_s > 0 else math.inf
+        progress = Progress(self.num_timesteps, self.total_steps, steps_per_s, eta, metrics)
         for hook in self.hooks:
             hook(progress)
 
 
-def _mean(values: list) -> float | None:
-    return round(float(np.mean(values)), 4) if values else None
+class CheckpointCallback(BaseCallback):
+    """A checkpoint (:func:`save_checkpoint`: policy, optimiser and VecNormalize) every ``every_steps`` steps."""
+
+    def __init__(self, run_dir: Path, every_steps: int):
+        super().__init__()
+        self.run_dir = run_dir
+        self.every_steps = every_steps
+        self._last_checkpoint = 0
+
+    def _on_training_start(self) -> None:
+        self._last_checkpoint = self.num_timesteps
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self._last_checkpoint >= self.every_steps:
+            save_checkpoint(self.model, self.run_dir)
+            self._last_checkpoint = self.num_timesteps
+        return True
+
+
+class StopCallback(BaseCallback):
+    """Ends training at the next step once ``stop`` is set (by another thread: the worker's cancel).
+
+    :func:`train` writes a checkpoint whenever learning ends, so a stopped training can be resumed.
+    """
+
+    def __init__(self, stop: threading.Event):
+        super().__init__()
+        self.stop = stop
+        self.stopped = False
+        """True once the flag ended training."""
+
+    def _on_step(self) -> bool:
+        if self.stop.is_set():
+            self.stopped = True
+        return not self.stopped
 
 
 # -- checkpoints -----------------------------------------------------------------------------
@@ -382,14 +451,19 @@ def train(
         model = make_model(config, env, run_dir)
         if config.training.init_from:
             initialise_from(model, env, config.training.init_from, config.training.init_partial, init_folder)
-    callback = TrainingCallback(config, run_dir, list(hooks or []), stop)
+    curriculum = CurriculumCallback(Curriculum(config.curriculum))
+    episodes = EpisodeStatsCallback()
+    stopper = StopCallback(stop or threading.Event())
+    metrics = MetricsCallback(run_dir, config.training.total_steps, list(hooks or []), episodes, curriculum)
+    checkpoints = CheckpointCallback(run_dir, config.training.checkpoint_every_steps)
+    callbacks = CallbackList([curriculum, episodes, metrics, checkpoints, stopper])
     start = time.perf_counter()
     remaining = config.training.total_steps - model.num_timesteps
     policy = None
     try:
         if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=CallbackList([callback]), reset_num_timesteps=False)
-        if not callback.stopped:
+            model.learn(total_timesteps=remaining, callback=callbacks, reset_num_timesteps=False)
+        if not stopper.stopped:
             policy = run_dir / FINAL_POLICY
             write_atomic(policy, lambda tmp: model.save(tmp))
             write_atomic(run_dir / FINAL_NORMALIZATION, lambda tmp: env.save(str(tmp)))
@@ -397,4 +471,4 @@ def train(
         save_checkpoint(model, run_dir)
         env.close()
     wall = time.perf_counter() - start
-    return TrainResult(model.num_timesteps, callback.stopped, wall, policy)
+    return TrainResult(model.num_timesteps, stopper.stopped, wall, policy)

@@ -3,6 +3,7 @@ import json
 import math
 import pickle
 import threading
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ from stable_baselines3 import PPO
 
 from sim.config import ConfigError, CurriculumPoint, PerceptionSettings, PPOSettings, RunConfig, TrainingSettings
 from sim.evaluation import load_user
-from sim.training import Curriculum, latest_checkpoint, make_env, train
+from sim.training import Curriculum, EpisodeStatsCallback, latest_checkpoint, make_env, train
 
 ROLLOUT = 2 * 64  # n_envs * n_steps below
 
@@ -37,6 +38,29 @@ def test_curriculum_interpolates_numbers_and_holds_at_the_ends():
     assert curriculum.params_at(300) == {"r": 0.05, "v": "b"}
     assert curriculum.params_at(10_000) == {"r": 0.05, "v": "b"}
     assert Curriculum([]).params_at(5) == {}
+
+
+def test_episode_statistics_count_trials_from_the_task_events():
+    episodes = EpisodeStatsCallback()
+    episodes.init_callback(SimpleNamespace(get_env=lambda: SimpleNamespace(num_envs=2), logger=None, num_timesteps=0))
+    episodes.on_training_start({}, {})
+    steps = [
+        # The second env's first episode ends without a trial: it has a return but no success rate.
+        ([{"hit": True}, {"episode": {"r": -1.0, "l": 1}}], [False, True]),
+        ([{"timeout": True}, {"wrong_press": True}], [False, False]),
+        ([{"episode": {"r": 2.0, "l": 3}}, {"timeout": True, "episode": {"r": 0.5, "l": 2}}], [True, True]),
+    ]
+    for infos, dones in steps:
+        episodes.update_locals({"infos": infos, "dones": dones})
+        assert episodes.on_step()
+    assert episodes.success_rates == [0.5, 0.0]  # one hit in two trials; no hit in two
+    assert episodes.recent() == {"episode_return": 0.5, "success_rate": 0.25, "episode_length": 2.0, "episodes": 3}
+    assert episodes.recent(episodes=1) == {
+        "episode_return": 0.5,
+        "success_rate": 0.0,
+        "episode_length": 2.0,
+        "episodes": 3,
+    }
 
 
 def test_stop_flag_then_resume_continues_step_count_and_optimiser(tmp_path):
@@ -175,9 +199,11 @@ def test_init_partial_reuses_a_reaching_user_for_another_task(tmp_path):
     stats = theirs.normalization.obs_rms["target"]
     obs["target"][3:] = stats.mean[3:]
     new_obs = {
-        "proprioception": obs["proprioception"], "stateful": np.array([0.3], dtype=np.float32),
-        "tactile": np.array([2.0], dtype=np.float32), "target": np.append(obs["target"][:3], 0.03).astype(np.float32),
-    }  # fmt: skip
+        "proprioception": obs["proprioception"],
+        "stateful": np.array([0.3], dtype=np.float32),
+        "tactile": np.array([2.0], dtype=np.float32),
+        "target": np.append(obs["target"][:3], 0.03).astype(np.float32),
+    }
     act_theirs, _ = theirs.policy.predict(theirs.normalization.normalize_obs(obs), deterministic=True)
     act_ours, _ = ours.policy.predict(ours.normalization.normalize_obs(new_obs), deterministic=True)
     np.testing.assert_allclose(act_ours, act_theirs, atol=1e-5)
