@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from sim.config import ConfigError
+from sim.devices.limits import UNSTABLE_DEVICE_ADVICE
 
 logger = logging.getLogger(__name__)
 
@@ -31,10 +32,6 @@ UNSTABLE_EPISODES_MAX_FRACTION = 0.5
 """An evaluation fails once more than this fraction of the episodes asked for were unstable."""
 PLACES_SHOWN = 3
 """Joints or actuators named per warning kind in the messages."""
-ADVICE = (
-    "check the device's masses, inertias, stiffness and damping: a stiff spring on a light body needs "
-    "more damping or armature"
-)
 
 
 class UnstableSimulation(ConfigError):
@@ -152,7 +149,7 @@ class EpisodeMonitor:
         if self.episodes_unstable > UNSTABLE_EPISODES_MAX_FRACTION * self._episodes:
             raise UnstableSimulation(
                 f"the simulation is unstable: MuJoCo had to reset it in {self.episodes_unstable} of "
-                f"{self.episodes_done} episodes ({self._kinds_text(resetting=True)}); {ADVICE}"
+                f"{self.episodes_done} episodes ({self._kinds_text(resetting=True)}); {UNSTABLE_DEVICE_ADVICE}"
             )
 
     def summary(self) -> dict[str, Any] | None:
@@ -163,7 +160,7 @@ class EpisodeMonitor:
             message = (
                 f"The simulation was unstable in {self.episodes_unstable} of {self.episodes_done} episodes "
                 f"({self._kinds_text(resetting=True)}): MuJoCo reset it and each of those episodes ended there, "
-                f"so the figures leave out the rest of them; {ADVICE}."
+                f"so the figures leave out the rest of them; {UNSTABLE_DEVICE_ADVICE}."
             )
         else:
             message = (

@@ -5,6 +5,7 @@ MuJoCo is imported inside the functions only, so that importing the package neve
 
 from __future__ import annotations
 
+import copy
 import posixpath
 import re
 from dataclasses import asdict, dataclass
@@ -12,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from sim.devices.bundle import read_bundle
-from sim.devices.limits import DeviceRejected
+from sim.devices.limits import UNSTABLE_DEVICE_ADVICE, DeviceRejected
 from sim.devices.mjcf import check_mjcf
 
 # An absolute path in MuJoCo's messages; the group is its base name.
@@ -95,7 +96,38 @@ def compile_model(files: dict[str, bytes], main: str) -> tuple[Any, Any, DeviceS
         bbox_min_m=(float(low[0]), float(low[1]), float(low[2])),
         bbox_max_m=(float(high[0]), float(high[1]), float(high[2])),
     )
+    from sim.body import BodyConfig
+
+    check_stability(model, BodyConfig().timestep_s)
     return model, data, summary
+
+
+#: How long a device is simulated on its own at upload, at the arm's physics step, to find one that is unstable.
+STABILITY_CHECK_S = 0.5
+
+
+def check_stability(model: Any, timestep_s: float, duration_s: float = STABILITY_CHECK_S) -> None:
+    """`DeviceRejected` when the device alone, released at qpos0 under gravity and stepped at ``timestep_s`` (the
+    scene's), makes MuJoCo reset the simulation (a NaN, infinite or huge acceleration): the arm could do
+    nothing on it, and an evaluation would only report the failure hours later."""
+    import mujoco
+
+    if model.nv == 0:
+        return
+    model = copy.copy(model)
+    model.opt.timestep = timestep_s
+    data = mujoco.MjData(model)
+    badqacc = data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+    for _ in range(max(1, round(duration_s / timestep_s))):
+        mujoco.mj_step(model, data)
+        if badqacc.number:
+            dof = int(badqacc.lastinfo)
+            joint = model.joint(int(model.dof_jntid[dof])).name if 0 <= dof < model.nv else ""
+            where = f" at joint {joint!r}" if joint else ""
+            raise DeviceRejected(
+                f"the device makes the simulation unstable on its own within {data.time:.3g} s (NaN, infinite or "
+                f"huge acceleration{where}); {UNSTABLE_DEVICE_ADVICE}"
+            )
 
 
 def compile_device(files: dict[str, bytes], main: str) -> DeviceSummary:

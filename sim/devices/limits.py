@@ -50,3 +50,10 @@ def describe_bytes(size_bytes: int) -> str:
     if size_bytes < GIB:
         return f"{size_bytes / MIB:.1f} MiB"
     return f"{size_bytes / GIB:.1f} GiB"
+
+
+#: What a designer can do about a device that makes the simulation unstable (the upload check and evaluations).
+UNSTABLE_DEVICE_ADVICE = (
+    "check the device's masses, inertias, stiffness and damping: a stiff spring on a light body needs "
+    "more damping or armature"
+)

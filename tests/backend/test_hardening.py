@@ -120,3 +120,17 @@ def test_a_flood_of_jobs_stops_at_the_users_quota(server: Server) -> None:
     assert listed["total"] == 10
     with server.client(server.create_user("bystander")) as client:
         assert client.post("/api/v1/jobs", json={"kind": "evaluate", "task": task}).status_code == 202
+
+
+def test_a_device_unstable_on_its_own_is_refused_and_nothing_is_stored(server: Server, alice: str) -> None:
+    stiff = BUTTON_XML.replace(b'range="-0.01 0"/>', b'range="-0.01 0" stiffness="1e12" springref="-0.005"/>')
+    assert stiff != BUTTON_XML
+    before = stored_files(server)
+    with server.client(alice) as client:
+        response = client.post("/api/v1/devices", files={"file": ("stiff.xml", stiff, "text/xml")})
+    assert response.status_code == 422
+    assert response.json()["detail"].startswith(
+        "the device makes the simulation unstable on its own within 0.002 s (NaN, infinite or huge acceleration at "
+        "joint 'press')"
+    )
+    assert stored_files(server) == before

@@ -326,3 +326,31 @@ def test_validation_returns_the_summary_and_a_preview_from_one_child() -> None:
     summary, png = validate_with_preview("panel.xml", PANEL_XML, preview_size_px=(40, 30))
     assert summary.sites == ("button_a", "button_b")
     assert png is not None and struct.unpack(">II", png[16:24]) == (40, 30)
+
+
+def _dial(stiffness: str) -> bytes:
+    """A 33 g dial on a hinge spring pulled towards 0.5 rad."""
+    return f"""<mujoco model="dial">
+  <worldbody>
+    <body name="panel">
+      <geom type="box" size="0.01 0.2 0.15"/>
+      <body name="knob" pos="-0.02 0 -0.1">
+        <joint name="dial" type="hinge" axis="1 0 0" stiffness="{stiffness}" springref="0.5" damping="0.01"/>
+        <geom type="sphere" size="0.02"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+""".encode()
+
+
+def test_a_device_that_is_unstable_on_its_own_is_refused_at_upload():
+    with pytest.raises(DeviceRejected) as refused:
+        validate_device("dial.xml", _dial("1e12"))
+    assert str(refused.value) == (
+        "the device makes the simulation unstable on its own within 0.002 s (NaN, infinite or huge acceleration at "
+        "joint 'dial'); check the device's masses, inertias, stiffness and damping: a stiff spring on a light body "
+        "needs more damping or armature"
+    )
+    # A spring a designer would use passes: the same dial at 1 N·m/rad.
+    assert validate_device("dial.xml", _dial("1")).joints == 1
