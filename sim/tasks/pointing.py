@@ -5,6 +5,7 @@ Reward, eq. (4), with d the distance from the fingertip to the target's surface:
     r = hit_bonus                                   when the dwell time is reached (a hit)
         0                                           while the fingertip is inside the target
         (exp(-distance_scale * d) - 1) / distance_scale   otherwise
+          + precision_weight * (exp(-d / precision_scale_m) - 1)   (our addition; 0 by default)
 
 The environment subtracts the effort cost. Stateful information: targets left in the episode
 and time spent inside the current target, both scaled to [-1, 1].
@@ -60,6 +61,10 @@ class PointingConfig:
     most targets are within reach of the straight arm."""
     target_radius_min_m: float = bounded(0.05, above=0, at_most=0.5)
     target_radius_max_m: float = bounded(0.15, above=0, at_most=0.5)
+    target_radius_distribution: Literal["uniform", "log_uniform"] = "uniform"
+    """How random target radii are drawn between min and max: ``uniform`` (the paper's), or
+    ``log_uniform``, as many 1-2 cm targets as 7-15 cm ones (real interfaces' keys and buttons are
+    small; Fitts' index of difficulty grows with the log of the width)."""
     dwell_time_s: float = bounded(0.5, above=0, at_most=10)
     """Time the fingertip must stay inside a target to hit it."""
     trial_timeout_s: float = bounded(4.0, above=0, at_most=60)
@@ -72,6 +77,12 @@ class PointingConfig:
     hit_bonus: float = bounded(8.0, at_least=0, at_most=1000)
     distance_scale: float = bounded(10.0, above=0, at_most=1000)
     """Steepness of the shaped reward outside the target (the 10 in eq. 4)."""
+    precision_weight: float = bounded(0.0, at_least=0, at_most=10)
+    """Weight of a near-field term added outside the target, ``precision_weight * (exp(-d /
+    precision_scale_m) - 1)`` with d the distance to its surface: eq. 4 alone changes by about 0.01 a
+    step over the last centimetre, too little to guide the hand onto a 1 cm target (0: the paper's)."""
+    precision_scale_m: float = bounded(0.02, above=0, at_most=1)
+    """The near-field term's length scale."""
     iso_target_count: int = bounded(13, at_least=2, at_most=100)
     """Targets on the ISO circle, visited in the order 0, k, 2k, ... with k = ceil(n / 2)."""
     iso_target_radius_m: float = bounded(0.05, above=0, at_most=0.5)
@@ -95,6 +106,11 @@ class PointingConfig:
         check_bounds(self)
         if self.variant not in ("random", "iso", "device"):
             raise ValueError(f"unknown pointing variant {self.variant!r}; valid: 'random', 'iso', 'device'")
+        if self.target_radius_distribution not in ("uniform", "log_uniform"):
+            raise ValueError(
+                f"unknown target_radius_distribution {self.target_radius_distribution!r}; "
+                "valid: 'uniform', 'log_uniform'"
+            )
         if self.variant == "device" and not self.device_path:
             raise ValueError("variant 'device' takes its targets from a device: set device_path")
         if len(self.device_position_m) != 3 or len(self.device_euler_deg) != 3:
@@ -106,6 +122,13 @@ class PointingConfig:
 def shaped_reward(distance_to_surface_m: float, distance_scale: float) -> float:
     """The 'otherwise' branch of eq. (4): negative, approaching 0 at the target's surface."""
     return (math.exp(-distance_to_surface_m * distance_scale) - 1.0) / distance_scale
+
+
+def _sample_radius(config: PointingConfig, rng: np.random.Generator) -> float:
+    low, high = config.target_radius_min_m, config.target_radius_max_m
+    if config.target_radius_distribution == "log_uniform":
+        return float(math.exp(rng.uniform(math.log(low), math.log(high))))
+    return float(rng.uniform(low, high))
 
 
 def device_targets(model: mujoco.MjModel, prefix: str, names: tuple[str, ...]) -> list[SiteTarget]:
@@ -230,7 +253,7 @@ class PointingTask:
                 if previous is None or np.linalg.norm(position - previous) >= c.min_target_distance_m:
                     break
                 position = self._sample_position(rng)
-            radius = float(rng.uniform(c.target_radius_min_m, c.target_radius_max_m))
+            radius = _sample_radius(c, rng)
         self.target_position = position
         self.target_radius_m = radius
         state.mocap_pos[self._mocap_id] = position
@@ -262,6 +285,8 @@ class PointingTask:
             reward = 0.0
         else:
             reward = shaped_reward(distance, c.distance_scale)
+            if c.precision_weight:
+                reward += c.precision_weight * (math.exp(-distance / c.precision_scale_m) - 1.0)
         events: dict[str, bool | int | float] = {
             "target_index": self._targets_done,
             "distance_to_target_m": max(distance, 0.0),

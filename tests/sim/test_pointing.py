@@ -1,3 +1,4 @@
+import dataclasses
 import math
 
 import numpy as np
@@ -274,3 +275,34 @@ def test_a_curriculum_can_give_the_targets_depth():
     with pytest.raises(ValueError, match="plane_depth_m"):
         PointingConfig(plane_depth_m=-0.1)
     env.close()
+
+
+def test_log_uniform_radii_put_as_many_targets_under_the_geometric_mean_as_over_it():
+    from sim.tasks.pointing import _sample_radius
+
+    rng = np.random.default_rng(0)
+    config = PointingConfig(
+        target_radius_min_m=0.01, target_radius_max_m=0.15, target_radius_distribution="log_uniform"
+    )
+    radii = np.array([_sample_radius(config, rng) for _ in range(4000)])
+    assert radii.min() >= 0.01 and radii.max() <= 0.15
+    assert abs(np.median(radii) - math.sqrt(0.01 * 0.15)) < 0.003
+    assert abs(np.mean(radii < 0.02) - math.log(2) / math.log(15)) < 0.03  # a quarter of them under 2 cm
+    uniform = np.array(
+        [_sample_radius(dataclasses.replace(config, target_radius_distribution="uniform"), rng) for _ in range(4000)]
+    )
+    assert np.mean(uniform < 0.02) < 0.1
+
+
+def test_the_precision_term_guides_the_last_centimetres_and_is_off_by_default():
+    env = SimUserEnv(task_config=PointingConfig(precision_weight=0.5, precision_scale_m=0.02), target=True)
+    paper = SimUserEnv(task_config=PointingConfig(), target=True)
+    for e in (env, paper):
+        e.reset(seed=3)
+    _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+    _, _, _, _, paper_info = paper.step(np.zeros(paper.action_space.shape))
+    assert info["reward_pointing"] - paper_info["reward_pointing"] == pytest.approx(
+        0.5 * (math.exp(-info["distance_to_target_m"] / 0.02) - 1), rel=1e-6
+    )
+    assert info["distance_to_target_m"] == paper_info["distance_to_target_m"] > 0
+    assert info["reward_pointing"] < paper_info["reward_pointing"] < 0
