@@ -2,6 +2,8 @@
 
 Settings come from the same environment as the server's (``SIMUSER_DATA_DIR``, ``DATABASE_URL``,
 ``REDIS_URL``, ...); the server migrates the database, so start it (or ``python -m backend db upgrade``) first.
+SIGTERM stops it warm: the running job stops (a training writes its checkpoint) and goes back to the queue.
+``python -m worker.supervise`` runs it and starts it again when it dies.
 """
 
 from __future__ import annotations
@@ -10,7 +12,9 @@ import sys
 
 from backend.settings import SettingsError, load_settings
 from worker.app import create_celery
+from worker.lifecycle import install_graceful_stop
 from worker.recovery import LostJobSweeper
+from worker.supervise import EXIT_BAD_SETTINGS
 
 
 def main() -> int:
@@ -18,9 +22,10 @@ def main() -> int:
         settings = load_settings()
     except SettingsError as error:
         print(f"simuser: error: {error}", file=sys.stderr)
-        return 1
+        return EXIT_BAD_SETTINGS
     app = create_celery(settings)
     app.steps["worker"].add(LostJobSweeper)
+    install_graceful_stop()
     arguments = ["worker", "--concurrency=1", "--pool=prefork", f"--queues={settings.worker_queues}", "--loglevel=INFO"]
     if settings.redis_url is None:
         # Worker-to-worker messages need broadcast, which the embedded broker lacks.

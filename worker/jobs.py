@@ -143,6 +143,26 @@ def finish(
     return JobStatus.CANCELLED.value if recorded == 1 else None
 
 
+def release(session: Session, job_id: str, *, worker: str) -> bool:
+    """Put a job back in the queue that ``worker`` stopped at its warm shutdown and left running; call it once
+    that worker's pool has finished, so that nothing holds the job any more. False for any other job.
+
+    The attempt is given back: a graceful stop is no lost worker, so it does not count toward the starts after
+    which `requeue_lost_jobs` gives up.
+    """
+    job = session.get(Job, job_id, populate_existing=True)
+    if job is None or job.status != JobStatus.RUNNING or job.progress.get(WORKER_KEY) != worker:
+        return False
+    released = _update(
+        session,
+        _held(job_id, JobStatus.RUNNING, job.attempts),
+        status=JobStatus.QUEUED.value,
+        attempts=job.attempts - 1,
+    )
+    session.commit()
+    return released == 1
+
+
 def fail_if_running(session: Session, job_id: str, error: str) -> None:
     """Fail a running job whatever attempt holds it: its worker process was killed for good (hard time limit)."""
     _update(

@@ -3,7 +3,8 @@
 A delivery runs the job only if it can claim it (`worker.jobs.claim_job`), so duplicates and cancelled or
 finished jobs are left alone. While it runs, a heartbeat thread saves the progress every
 ``job_heartbeat_s`` and watches the row: a cancel (or losing the job to a requeue) sets the training's stop
-flag, and training stops at its next step with a checkpoint written.
+flag, and training stops at its next step with a checkpoint written. The worker's warm shutdown sets it too
+(`worker.lifecycle`); the stopped job then goes back to the queue and resumes on the next worker.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from sim.training import Progress, latest_checkpoint, train
 from worker.app import RUN_JOB, WorkerApp
 from worker.files import JobFiles
 from worker.jobs import Claim, Standing, claim_job, fail_if_running, finish, heartbeat, one_line
+from worker.lifecycle import worker_stopping
 
 logger = logging.getLogger(__name__)
 
@@ -53,7 +55,8 @@ class JobTask(Task):
 
 
 class Heartbeat:
-    """A thread that saves the latest progress every ``interval_s`` and sets ``stop`` when the job is lost.
+    """A thread that saves the latest progress every ``interval_s`` and sets ``stop`` when the job is lost or
+    cancelled, or when the worker shuts down (then ``interrupted`` is true).
 
     The training hook only records progress in memory: rollouts with vision take minutes, and an
     evaluation reports nothing until it ends, yet the row must show the worker alive every few seconds.
@@ -65,6 +68,7 @@ class Heartbeat:
         self.interval_s = interval_s
         self.stop = threading.Event()
         self.standing = Standing.HELD
+        self.interrupted = False
         self._progress = dict(claim.progress)
         self._lock = threading.Lock()
         self._done = threading.Event()
@@ -92,6 +96,11 @@ class Heartbeat:
 
     def _beat(self) -> None:
         while not self._done.wait(self.interval_s):
+            if not self.interrupted and worker_stopping():
+                logger.info("job %s: the worker is shutting down; stopping the job", self.claim.job_id)
+                self.interrupted = True
+                self.stop.set()
+            # Beating on while the job stops: its checkpoint may take a while, and the job must not pass for lost.
             try:
                 with self.sessions() as session:
                     standing = heartbeat(session, self.claim, self.progress())
@@ -136,18 +145,23 @@ def run_job(self: JobTask, job_id: str) -> None:
         claim = claim_job(session, job_id, worker=self.request.hostname or "worker")
     if claim is None:
         return
+    if worker_stopping():
+        # Received while this worker shuts down: claimed, so that its main process or a sweep queues it again.
+        logger.info("job %s: not started, the worker is shutting down; it goes back to the queue", claim.job_id)
+        return
     logger.info("job %s (%s): attempt %d", claim.job_id, claim.kind, claim.attempt)
     files = JobFiles.of(app.settings.artifacts_dir, claim.job_id)
     status, error = JobStatus.SUCCEEDED, None
+    stopped = False
     soft_limit_s = app.settings.job_soft_time_limit_s
     with Heartbeat(sessions, claim, app.settings.job_heartbeat_s) as beat:
         try:
             if claim.kind == JobKind.TRAIN:
-                _train(claim, files, beat)
+                stopped = _train(claim, files, beat)
             else:
                 _evaluate(claim, files, beat, sessions, app.settings.artifacts_dir)
         except _Stopped:
-            pass  # cancelled: `finish` keeps the job cancelled and stamps its end
+            stopped = True  # cancelled (`finish` keeps it so and stamps its end), or the worker shuts down
         except SoftTimeLimitExceeded:
             status, error = JobStatus.FAILED, f"ran past the soft time limit of {soft_limit_s:g} s"
         except (ConfigError, JobError) as raised:
@@ -158,13 +172,26 @@ def run_job(self: JobTask, job_id: str) -> None:
     if beat.standing is Standing.LOST:
         logger.warning("job %s was requeued while this worker ran it; leaving it to the new start", claim.job_id)
         return
+    if stopped and beat.interrupted and _hand_back(sessions, claim, beat.progress()):
+        return
     with sessions() as session:
         ended = finish(session, claim, status, beat.progress(), error)
     logger.info("job %s ended %s%s", claim.job_id, ended, f": {error}" if error else "")
 
 
-def _train(claim: Claim, files: JobFiles, beat: Heartbeat) -> None:
-    """Train into the job's run folder, resuming from its last checkpoint when an earlier start left one."""
+def _hand_back(sessions: sessionmaker[Session], claim: Claim, progress: dict[str, Any]) -> bool:
+    """Save the last progress of a job that the worker's shutdown stopped and leave it running: the worker's main
+    process queues it again once it takes no more messages (`worker.lifecycle`). False if it was cancelled."""
+    with sessions() as session:
+        held = heartbeat(session, claim, progress) is Standing.HELD
+    if held:
+        logger.info("job %s: stopped for the worker's shutdown; it goes back to the queue", claim.job_id)
+    return held
+
+
+def _train(claim: Claim, files: JobFiles, beat: Heartbeat) -> bool:
+    """Train into the job's run folder, resuming from its last checkpoint when an earlier start left one; True
+    when the stop flag ended it early (its checkpoint written)."""
     config = from_mapping(RunConfig, claim.config)
     checkpoint = latest_checkpoint(files.run_dir)
     if checkpoint is None and files.run_dir.exists():
@@ -174,6 +201,7 @@ def _train(claim: Claim, files: JobFiles, beat: Heartbeat) -> None:
     beat.record(steps_done=resumed_from or 0, total_steps=config.training.total_steps, resumed_from_step=resumed_from)
     result = train(config, files.run_dir, resume=checkpoint is not None, hooks=[beat.record_training], stop=beat.stop)
     beat.record(steps_done=result.steps_done)
+    return result.stopped
 
 
 def _evaluate(
@@ -206,7 +234,7 @@ def _evaluate(
     def record_episode(done: int, total: int) -> None:
         eta = (time.monotonic() - started) / done * (total - done)
         beat.record(episodes_done=done, total_episodes=total, eta_s=round(eta, 1))
-        if beat.stop.is_set():
+        if beat.stop.is_set() and done < total:
             raise _Stopped
 
     summary = evaluate(

@@ -22,6 +22,7 @@ from worker.jobs import (
     finish_lost_cancellations,
     heartbeat,
     json_safe,
+    release,
     requeue_lost_jobs,
 )
 
@@ -102,6 +103,33 @@ def test_a_silent_job_is_requeued_then_failed_after_its_last_attempt(session: Se
     failed = reread(session, job)
     assert failed.status == "failed" and failed.finished_at is not None
     assert failed.error == "gave up after 2 starts: each time its worker was lost (last: celery@b)"
+
+
+def test_a_job_stopped_by_its_workers_shutdown_is_queued_again_without_spending_an_attempt(
+    session: Session, job: Job
+) -> None:
+    first = claim_job(session, job.id, worker="celery@a")
+    assert first is not None
+    assert heartbeat(session, first, {**first.progress, "steps_done": 128}) is Standing.HELD
+    assert not release(session, job.id, worker="celery@b")  # not that worker's job
+    assert release(session, job.id, worker="celery@a")
+    released = reread(session, job)
+    assert (released.status, released.attempts, released.progress["steps_done"]) == ("queued", 0, 128)
+    assert not release(session, job.id, worker="celery@a")  # queued already
+    second = claim_job(session, job.id, worker="celery@b")
+    assert second is not None and second.attempt == 1
+    # Only a start that was lost counts toward the limit.
+    session.refresh(job)
+    job.progress = {**job.progress, "updated_at": (utc_now() - timedelta(seconds=60)).isoformat()}
+    session.commit()
+    assert job.id in requeue_lost_jobs(session, lost_after_s=30, max_attempts=2)
+
+
+def test_a_job_cancelled_while_its_worker_stops_stays_cancelled(session: Session, job: Job) -> None:
+    assert claim_job(session, job.id, worker="celery@a") is not None
+    cancel_job(session, job.owner_id, job.id)
+    assert not release(session, job.id, worker="celery@a")
+    assert reread(session, job).status == "cancelled"
 
 
 def test_json_safe_drops_non_finite_numbers() -> None:
