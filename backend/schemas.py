@@ -19,11 +19,21 @@ class ErrorOut(BaseModel):
     detail: str
 
 
-class HealthOut(BaseModel):
-    """The server is up and its database answers."""
+HealthState = Literal["ok", "down"]
+PlatformState = Literal["ok", "degraded", "down"]
 
-    status: Literal["ok"] = "ok"
-    database: Literal["ok"] = "ok"
+
+class HealthOut(BaseModel):
+    """What of the platform works. The API answered, so it is up; its database and its workers may not be."""
+
+    status: PlatformState = Field(
+        description="ok: everything works; degraded: the API serves, but no worker runs the queued jobs; "
+        "down: the database does not answer"
+    )
+    database: HealthState
+    worker: HealthState = Field(description="ok when a worker was alive within WORKER_DOWN_AFTER_S")
+    workers: int = Field(description="Workers alive within WORKER_DOWN_AFTER_S.")
+    detail: str | None = Field(default=None, description="What is down, in one line; null when nothing is.")
 
 
 class DeviceSummary(BaseModel):

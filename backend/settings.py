@@ -68,6 +68,9 @@ class Settings(BaseSettings):
     worker_queues: str = Field(
         default="cpu", description="Comma-separated queues `python -m worker` consumes: cpu, gpu or both."
     )
+    worker_down_after_s: float = Field(
+        default=60.0, gt=0, le=3600, description="/healthz says the worker is down when none was alive for this long."
+    )
     replay_idle_s: float = Field(
         default=300.0, gt=0, le=86400, description="A replay viewer no browser has shown for this long stops."
     )

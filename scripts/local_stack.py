@@ -44,9 +44,20 @@ def _stop(process: subprocess.Popen[bytes]) -> None:
             process.wait()
 
 
+def api_is_up(response: httpx.Response) -> bool:
+    """Whether a ``/healthz`` answer shows the API serving: its database answers, a worker or none (503)."""
+    if response.status_code not in (200, 503):
+        return False
+    try:
+        return bool(response.json().get("database") == "ok")
+    except ValueError:
+        return False
+
+
 @contextmanager
 def running(command: list[str], env: dict[str, str], log_path: Path, ready_url: str | None = None) -> Iterator[None]:
-    """Run ``command`` in its own process group until the block ends; with ``ready_url``, once it answers 200."""
+    """Run ``command`` in its own process group until the block ends; with ``ready_url`` (a ``/healthz``), once
+    the API answers it (`api_is_up`)."""
     with log_path.open("ab") as log:
         process = subprocess.Popen(
             command, cwd=REPO_ROOT, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
@@ -57,7 +68,7 @@ def running(command: list[str], env: dict[str, str], log_path: Path, ready_url: 
             if process.poll() is not None:
                 raise RuntimeError(f"{' '.join(command)} exited with {process.returncode}; see {log_path}")
             try:
-                if httpx.get(ready_url, timeout=2).status_code == 200:
+                if api_is_up(httpx.get(ready_url, timeout=2)):
                     break
             except httpx.TransportError:
                 pass
@@ -71,7 +82,8 @@ def running(command: list[str], env: dict[str, str], log_path: Path, ready_url: 
 
 @contextmanager
 def running_server(env: dict[str, str], log_path: Path) -> Iterator[str]:
-    """``python -m backend serve`` with ``env``; yields its base URL once /healthz answers."""
+    """``python -m backend serve`` with ``env``; yields its base URL once /healthz shows it serving (workers may
+    start later)."""
     base_url = f"http://127.0.0.1:{env['PORT']}"
     with running([sys.executable, "-m", "backend", "serve"], env, log_path, ready_url=f"{base_url}/healthz"):
         yield base_url

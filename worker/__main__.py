@@ -12,7 +12,7 @@ import sys
 
 from backend.settings import SettingsError, load_settings
 from worker.app import create_celery
-from worker.lifecycle import install_graceful_stop
+from worker.lifecycle import LivenessBeat, install_graceful_stop
 from worker.recovery import LostJobSweeper
 from worker.supervise import EXIT_BAD_SETTINGS
 
@@ -25,6 +25,7 @@ def main() -> int:
         return EXIT_BAD_SETTINGS
     app = create_celery(settings)
     app.steps["worker"].add(LostJobSweeper)
+    app.steps["worker"].add(LivenessBeat)
     install_graceful_stop()
     arguments = ["worker", "--concurrency=1", "--pool=prefork", f"--queues={settings.worker_queues}", "--loglevel=INFO"]
     if settings.redis_url is None:

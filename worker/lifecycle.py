@@ -1,4 +1,4 @@
-"""The worker process's life: a warm shutdown that stops the running job gracefully.
+"""The worker process's life: its liveness beat, and a warm shutdown that stops the running job gracefully.
 
 Celery's warm shutdown (SIGTERM to the worker's main process) waits for the running task, which may train for
 days. `install_graceful_stop` makes it stop the job instead: the main process sets a flag shared with its pool
@@ -13,15 +13,19 @@ from __future__ import annotations
 
 import ctypes
 import logging
+import os
 from collections import deque
 from multiprocessing.sharedctypes import RawValue
-from typing import Any
+from pathlib import Path
+from typing import Any, ClassVar
 
+from celery import bootsteps
 from celery.signals import task_received, worker_shutdown, worker_shutting_down
 from sqlalchemy.exc import SQLAlchemyError
 
 from worker.app import RUN_JOB, WorkerApp, enqueue_job
 from worker.jobs import release, unqueue
+from worker.liveness import beat_interval_s, liveness_dir, remove_beat, write_beat
 
 logger = logging.getLogger(__name__)
 
@@ -80,3 +84,33 @@ def _requeue_stopped_jobs(sender: Any, **_kwargs: Any) -> None:
                     logger.info("job %s: stopped by this shutdown, queued again", job_id)
     except SQLAlchemyError:
         logger.exception("could not queue the stopped jobs again; the sweep for lost jobs will")
+
+
+class LivenessBeat(bootsteps.StartStopStep):
+    """Rewrite this worker's liveness file (`worker.liveness`) every beat; remove it at a graceful stop."""
+
+    requires: ClassVar[set[str]] = {"celery.worker.components:Timer"}
+
+    def __init__(self, worker: Any, **kwargs: Any) -> None:
+        super().__init__(worker, **kwargs)
+        self.timer_entry: Any = None
+
+    def start(self, worker: Any) -> None:
+        app: WorkerApp = worker.app
+        arguments = (liveness_dir(app.settings.artifacts_dir), worker.hostname, os.getpid())
+        _beat(*arguments)
+        interval_s = beat_interval_s(app.settings.worker_down_after_s)
+        self.timer_entry = worker.timer.call_repeatedly(interval_s, _beat, arguments, priority=10)
+
+    def stop(self, worker: Any) -> None:
+        if self.timer_entry is not None:
+            self.timer_entry.cancel()
+            self.timer_entry = None
+            remove_beat(liveness_dir(worker.app.settings.artifacts_dir), worker.hostname, os.getpid())
+
+
+def _beat(folder: Path, node: str, pid: int) -> None:
+    try:
+        write_beat(folder, node, pid)
+    except OSError:
+        logger.exception("could not write the liveness file in %s; /healthz will report this worker down", folder)

@@ -181,9 +181,21 @@ def free_port() -> int:
     return _free_port()
 
 
+def api_is_up(response: httpx.Response) -> bool:
+    """Whether a ``/healthz`` answer shows the API serving: its database answers, whether a worker runs (200)
+    or none does yet (503, ``worker: down``)."""
+    if response.status_code not in (200, 503):
+        return False
+    try:
+        return bool(response.json().get("database") == "ok")
+    except ValueError:
+        return False
+
+
 @contextmanager
 def running_server(env: dict[str, str], log_path: Path) -> Iterator[Server]:
-    """``python -m backend serve`` with ``env`` (from `server_env`, plus any other settings), once /healthz answers."""
+    """``python -m backend serve`` with ``env`` (from `server_env`, plus any other settings), once /healthz shows
+    it serving (`api_is_up`: these servers start without a worker)."""
     running = Server(base_url=f"http://127.0.0.1:{env['PORT']}", data_dir=Path(env["SIMUSER_DATA_DIR"]), env=env)
     with log_path.open("ab") as log:
         process = subprocess.Popen(
@@ -195,7 +207,7 @@ def running_server(env: dict[str, str], log_path: Path) -> Iterator[Server]:
             if process.poll() is not None:
                 pytest.fail(f"the server exited with {process.returncode}:\n{log_path.read_text()}")
             try:
-                if httpx.get(f"{running.base_url}/healthz", timeout=2).status_code == 200:
+                if api_is_up(httpx.get(f"{running.base_url}/healthz", timeout=2)):
                     break
             except httpx.TransportError:
                 pass

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import io
+import os
 import struct
 import subprocess
 import sys
+import time
 import zipfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -20,6 +22,7 @@ from tests.backend.conftest import (
     Server,
     stored_files,
 )
+from worker.liveness import liveness_dir, remove_beat, write_beat
 
 LIMIT_TEXT = "64 KiB (65,536 bytes)"
 
@@ -47,10 +50,31 @@ def checker_message(tmp_path: Path, filename: str, payload: bytes) -> str:
     return result.stderr.strip().removeprefix("simuser: error: ")
 
 
-def test_healthz_checks_the_database(server: Server) -> None:
-    response = httpx.get(f"{server.base_url}/healthz")
-    assert response.status_code == 200
-    assert response.json() == {"status": "ok", "database": "ok"}
+def test_healthz_checks_the_database_and_the_workers_liveness(server: Server) -> None:
+    folder = liveness_dir(server.artifacts_dir)
+    without_worker = httpx.get(f"{server.base_url}/healthz")
+    write_beat(folder, "celery@test", 1)
+    try:
+        with_worker = httpx.get(f"{server.base_url}/healthz")
+        an_hour_ago = time.time() - 3600
+        os.utime(next(folder.glob("*.json")), (an_hour_ago, an_hour_ago))
+        silent_worker = httpx.get(f"{server.base_url}/healthz")
+    finally:
+        remove_beat(folder, "celery@test", 1)
+    assert with_worker.status_code == 200
+    assert with_worker.json() == {"status": "ok", "database": "ok", "worker": "ok", "workers": 1, "detail": None}
+    # The API serves, but queued jobs wait: a monitor sees 503, and what is down.
+    assert without_worker.status_code == silent_worker.status_code == 503
+    assert without_worker.json() == {
+        "status": "degraded",
+        "database": "ok",
+        "worker": "down",
+        "workers": 0,
+        "detail": "no worker has been alive for 60 s (none is running); queued jobs wait",
+    }
+    assert silent_worker.json()["detail"] == (
+        "no worker has been alive for 60 s (the last, celery@test, 3600 s ago); queued jobs wait"
+    )
 
 
 def test_openapi_describes_the_device_routes(server: Server) -> None:

@@ -111,7 +111,7 @@ def test_the_web_ui_is_served_at_the_root_without_hiding_the_api(server: Server,
     assert '<script type="module" src="/js/app.js">' in index.text
     assert script.status_code == 200
     assert "javascript" in script.headers["content-type"]
-    assert health.json()["status"] == "ok"
+    assert health.json()["database"] == "ok"
     assert schema.json()["info"]["title"] == "simuser"
     for response in (missing_api, post_missing, missing_file):
         assert response.status_code == 404
