@@ -80,6 +80,9 @@ class Settings(BaseSettings):
     replay_max_viewers: int = Field(
         default=4, ge=1, le=64, description="Replay viewers running at once (each holds its scene, ~400 MB)."
     )
+    replay_max_viewers_per_user: int = Field(
+        default=2, ge=1, le=64, description="Replay viewers one user may have running at once."
+    )
 
     @field_validator("simuser_data_dir", mode="before")
     @classmethod

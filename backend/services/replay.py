@@ -2,9 +2,12 @@
 
 A viewer is ``python -m frontend.viewer`` (MuJoCo and Viser live there, never in the server) on a port of
 127.0.0.1 that it picks itself and announces on stdout. The `ReplayManager` starts one per job on demand,
-reuses it while it runs, and knows it by an unguessable token, which is the only way into it through the
-proxy. A viewer stops itself when no browser has shown it for ``idle_s`` and when the server's pipe to its
-stdin closes (the server exited, however it did); `ReplayManager.close_all` stops the rest at shutdown.
+reuses it while it runs, and knows it by an unguessable token, which is the only way into it: through the
+proxy, and on the viewer's own port, which answers only requests carrying the token (the proxy adds it; the
+viewer gets it in its environment). At most ``max_viewers`` run at once, and ``max_per_user`` of one user. A
+viewer stops itself when no browser has shown it for ``idle_s``, and dies with the server however it exits
+(Linux's parent-death signal, and the server's pipe to its stdin closing); `ReplayManager.close_all` stops
+the rest at shutdown.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ from sqlalchemy.orm import Session
 from backend.models import JobKind, JobStatus
 from backend.services.jobs import get_job
 from backend.settings import Settings
-from frontend.viewer import READY_PREFIX, VIEWER_MODULE
+from frontend.viewer import READY_PREFIX, TOKEN_ENV, VIEWER_MODULE
 from worker.files import TRAJECTORIES, JobFiles
 
 logger = logging.getLogger(__name__)
@@ -45,6 +48,10 @@ class ReplayNotAvailable(ValueError):
 
 class ReplayUnavailable(RuntimeError):
     """No viewer could be started (too many run, or it failed); the message says why in one line."""
+
+
+class TooManyReplays(ReplayUnavailable):
+    """The user has as many viewers running as one user may; the message names the limit."""
 
 
 def replay_results(session: Session, artifacts_dir: Path, owner_id: int, job_id: str) -> Path:
@@ -70,6 +77,7 @@ class Viewer:
     """One running viewer process."""
 
     job_id: str
+    owner_id: int
     token: str
     port: int
     process: asyncio.subprocess.Process
@@ -82,13 +90,15 @@ class Viewer:
 class ReplayManager:
     """The viewers of one server process, by job and by token; use it from the server's event loop only."""
 
-    def __init__(self, *, idle_s: float, start_timeout_s: float, max_viewers: int):
+    def __init__(self, *, idle_s: float, start_timeout_s: float, max_viewers: int, max_per_user: int):
         self.idle_s = idle_s
         self.start_timeout_s = start_timeout_s
         self.max_viewers = max_viewers
+        self.max_per_user = max_per_user
         self._by_job: dict[str, Viewer] = {}
         self._by_token: dict[str, Viewer] = {}
         self._starting: dict[str, asyncio.Task[Viewer]] = {}
+        self._starting_owner: dict[str, int] = {}
         self._watchers: set[asyncio.Task[None]] = set()
 
     @classmethod
@@ -97,6 +107,7 @@ class ReplayManager:
             idle_s=settings.replay_idle_s,
             start_timeout_s=settings.replay_start_timeout_s,
             max_viewers=settings.replay_max_viewers,
+            max_per_user=settings.replay_max_viewers_per_user,
         )
 
     def find(self, token: str) -> Viewer | None:
@@ -104,31 +115,49 @@ class ReplayManager:
         viewer = self._by_token.get(token)
         return viewer if viewer is not None and viewer.running else None
 
-    async def open(self, job_id: str, results_dir: Path) -> Viewer:
-        """The viewer of ``job_id``: the running one, or a new one once it is ready.
+    async def open(self, job_id: str, owner_id: int, results_dir: Path) -> Viewer:
+        """The viewer of ``owner_id``'s job ``job_id``: the running one, or a new one once it is ready.
 
-        Raises `ReplayUnavailable` when ``max_viewers`` run already or the viewer fails to start.
+        Raises `TooManyReplays` when the owner has ``max_per_user`` viewers running, `ReplayUnavailable` when
+        ``max_viewers`` run already or the viewer fails to start.
         """
         viewer = self._by_job.get(job_id)
         if viewer is not None and viewer.running:
             return viewer
         starting = self._starting.get(job_id)
         if starting is None:
-            running = sum(viewer.running for viewer in self._by_job.values()) + len(self._starting)
-            if running >= self.max_viewers:
-                raise ReplayUnavailable(
-                    f"{running} replays are open, the most this server runs at once; close one or try again later"
-                )
-            starting = asyncio.ensure_future(self._start(job_id, results_dir))
+            self._check_limits(owner_id)
+            starting = asyncio.ensure_future(self._start(job_id, owner_id, results_dir))
             self._starting[job_id] = starting
-            starting.add_done_callback(lambda _task: self._starting.pop(job_id, None))
+            self._starting_owner[job_id] = owner_id
+
+            def started(_task: asyncio.Task[Viewer]) -> None:
+                self._starting.pop(job_id, None)
+                self._starting_owner.pop(job_id, None)
+
+            starting.add_done_callback(started)
         # Shielded: a client that gives up waiting does not kill a start that others may wait for.
         return await asyncio.shield(starting)
 
-    async def _start(self, job_id: str, results_dir: Path) -> Viewer:
+    def _check_limits(self, owner_id: int) -> None:
+        running = [viewer.owner_id for viewer in self._by_job.values() if viewer.running]
+        owners = running + list(self._starting_owner.values())
+        if len(owners) >= self.max_viewers:
+            raise ReplayUnavailable(
+                f"{len(owners)} replays are open, the most this server runs at once; try again later"
+            )
+        if owners.count(owner_id) >= self.max_per_user:
+            raise TooManyReplays(
+                f"you have {self.max_per_user} replays open, the most one user may (REPLAY_MAX_VIEWERS_PER_USER); "
+                f"one stops {self.idle_s:g} s after no browser shows it"
+            )
+
+    async def _start(self, job_id: str, owner_id: int, results_dir: Path) -> Viewer:
+        token = secrets.token_urlsafe(32)
         command = [sys.executable, "-m", VIEWER_MODULE, "--results", str(results_dir), "--port", "0"]
-        command += ["--idle-s", f"{self.idle_s:g}", "--exit-with-stdin"]
+        command += ["--idle-s", f"{self.idle_s:g}", "--exit-with-stdin", "--parent-pid", str(os.getpid())]
         # Its own session, so that a stop reaches the whole process group; stdin stays open for as long as we live.
+        # The token goes in the environment: any user of the machine can read a command line.
         process = await asyncio.create_subprocess_exec(
             *command,
             stdin=asyncio.subprocess.PIPE,
@@ -136,6 +165,7 @@ class ReplayManager:
             stderr=asyncio.subprocess.STDOUT,
             start_new_session=True,
             limit=_LINE_LIMIT_BYTES,
+            env={**os.environ, TOKEN_ENV: token},
         )
         output: deque[str] = deque(maxlen=_OUTPUT_TAIL_LINES)
         try:
@@ -154,7 +184,7 @@ class ReplayManager:
                 f"the replay viewer stopped while starting (exit status {code})"
                 + (f": {reason.removeprefix('replay: error: ')}" if reason else "")
             )
-        viewer = Viewer(job_id=job_id, token=secrets.token_urlsafe(32), port=port, process=process)
+        viewer = Viewer(job_id=job_id, owner_id=owner_id, token=token, port=port, process=process)
         self._by_job[job_id] = viewer
         self._by_token[viewer.token] = viewer
         watcher = asyncio.ensure_future(self._watch(viewer))

@@ -7,13 +7,17 @@ run here (a tiny scene's for the tests of the viewers' lifetime), as a worker wo
 
 from __future__ import annotations
 
+import contextlib
+import os
 import secrets
 import shutil
+import signal
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+import httpx
 import pytest
 from sqlalchemy import select
 from websockets.exceptions import InvalidStatus
@@ -22,6 +26,7 @@ from websockets.sync.client import ClientConnection, connect
 from backend.db import create_db_engine, create_session_factory
 from backend.models import Job, JobKind, JobStatus, User, utc_now
 from backend.settings import Settings
+from frontend.viewer import TOKEN_HEADER
 from tests.backend.conftest import Server, free_port, running_server, server_env
 from tests.frontend.tiny_results import write_tiny_results
 from tests.frontend.viser_messages import MODEL_MESSAGES, OVERLAY_MESSAGES, VISER_SUBPROTOCOL, read_backlog
@@ -89,7 +94,7 @@ def _stack(tmp_path_factory: pytest.TempPathFactory, results: Path, **settings: 
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory, evaluation_results: Path) -> Iterator[ReplayStack]:
-    yield from _stack(tmp_path_factory, evaluation_results, REPLAY_IDLE_S=str(IDLE_S), REPLAY_MAX_VIEWERS="3")
+    yield from _stack(tmp_path_factory, evaluation_results, REPLAY_IDLE_S=str(IDLE_S), REPLAY_MAX_VIEWERS="4")
 
 
 def _viewer_pids(results_dir: Path) -> list[int]:
@@ -103,6 +108,25 @@ def _viewer_pids(results_dir: Path) -> list[int]:
         if b"frontend.viewer" in arguments and str(results_dir).encode() in arguments:
             pids.append(int(cmdline.parent.name))
     return pids
+
+
+def _listening_ports(pid: int) -> list[int]:
+    """The TCP ports that process ``pid`` listens on, from /proc."""
+    sockets = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        with contextlib.suppress(OSError):
+            sockets.add(os.readlink(fd).removeprefix("socket:[").removesuffix("]"))
+    ports = []
+    for line in Path(f"/proc/{pid}/net/tcp").read_text().splitlines()[1:]:
+        fields = line.split()
+        listening = fields[3] == "0A"
+        if listening and fields[9] in sockets:
+            ports.append(int(fields[1].split(":")[1], 16))
+    return ports
+
+
+def _parent_pid(pid: int) -> int:
+    return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
 
 
 def _wait_until(condition: object, timeout_s: float) -> bool:
@@ -229,3 +253,61 @@ def test_the_viewers_stop_with_the_server(tmp_path_factory: pytest.TempPathFacto
     assert len(_viewer_pids(results_dir)) == 1
     stacks.close()  # the server shuts down
     assert _wait_until(lambda: not _viewer_pids(results_dir), 15)
+
+
+@pytest.mark.slow
+def test_a_viewers_own_port_answers_only_with_the_token(stack: ReplayStack) -> None:
+    job_id = stack.add_job("bob")
+    url = stack.open(stack.bob, job_id)
+    token = url.split("/")[2]
+    [pid] = _viewer_pids(JobFiles.of(stack.server.artifacts_dir, job_id).results_dir)
+    [port] = _listening_ports(pid)
+    viewer = f"http://127.0.0.1:{port}/"
+    # Loopback is shared by every user of the machine: the viewer checks the token itself.
+    assert httpx.get(viewer).status_code == 403
+    assert httpx.get(viewer, headers={TOKEN_HEADER: secrets.token_urlsafe(32)}).status_code == 403
+    assert httpx.get(viewer, headers={TOKEN_HEADER: token}).status_code == 200
+    with pytest.raises(InvalidStatus) as refused:
+        connect(f"ws://127.0.0.1:{port}/", subprotocols=[VISER_SUBPROTOCOL], open_timeout=30)
+    assert refused.value.response.status_code == 403
+    with connect(
+        f"ws://127.0.0.1:{port}/",
+        subprotocols=[VISER_SUBPROTOCOL],
+        additional_headers={TOKEN_HEADER: token},
+        open_timeout=30,
+    ) as socket:
+        assert socket.subprotocol == VISER_SUBPROTOCOL
+
+
+@pytest.mark.slow
+def test_replays_are_capped_per_user_and_per_server(tmp_path_factory: pytest.TempPathFactory) -> None:
+    tiny = write_tiny_results(tmp_path_factory.mktemp("tiny") / "results")
+    stacks = _stack(tmp_path_factory, tiny, REPLAY_MAX_VIEWERS_PER_USER="1", REPLAY_MAX_VIEWERS="2")
+    capped = next(stacks)
+    carol = capped.server.create_user("carol")
+    first, second, bobs, carols = (capped.add_job(owner) for owner in ("alice", "alice", "bob", "carol"))
+    url = capped.open(capped.alice, first)
+    with capped.server.client(capped.alice) as alice, capped.server.client(carol) as client:
+        over = alice.post(f"/api/v1/jobs/{second}/replay")
+        assert over.status_code == 429
+        assert "you have 1 replays open, the most one user may (REPLAY_MAX_VIEWERS_PER_USER)" in over.json()["detail"]
+        # Her open replay is still hers to open again; another user gets one of his own.
+        assert capped.open(capped.alice, first) == url
+        capped.open(capped.bob, bobs)
+        full = client.post(f"/api/v1/jobs/{carols}/replay")
+        assert full.status_code == 503 and "2 replays are open" in full.json()["detail"]
+    stacks.close()
+
+
+@pytest.mark.slow
+def test_the_viewers_die_with_a_killed_server(tmp_path_factory: pytest.TempPathFactory) -> None:
+    tiny = write_tiny_results(tmp_path_factory.mktemp("tiny") / "results")
+    stacks = _stack(tmp_path_factory, tiny, REPLAY_IDLE_S=str(IDLE_S))
+    killed = next(stacks)
+    job_id = killed.add_job("alice")
+    killed.open(killed.alice, job_id)
+    results_dir = JobFiles.of(killed.server.artifacts_dir, job_id).results_dir
+    [pid] = _viewer_pids(results_dir)
+    os.kill(_parent_pid(pid), signal.SIGKILL)  # the server, with no chance to stop its viewers
+    assert _wait_until(lambda: not _viewer_pids(results_dir), 15)
+    stacks.close()

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from frontend.viewer import READY_PREFIX
+from frontend.viewer.__main__ import EXIT_ORPHANED
 from frontend.viewer.pose import ReplayPose, find_target_geom
 from frontend.viewer.replay import (
     ACTIVE_MUSCLE_RGB,
@@ -242,3 +243,16 @@ def test_the_viewer_refuses_a_folder_without_a_model(tmp_path: Path) -> None:
         result.stderr.strip().splitlines()[-1]
         == f"replay: error: {results} has no model.mjb (the compiled scene to draw)"
     )
+
+
+def test_the_viewer_does_not_outlive_a_parent_that_died_before_it_started(tmp_path: Path) -> None:
+    # The parent pid is not the viewer's parent: its parent died, and the viewer now belongs to another process.
+    result = subprocess.run(
+        [sys.executable, "-m", "frontend.viewer", "--results", str(tmp_path), "--parent-pid", "1"],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert result.returncode == EXIT_ORPHANED

@@ -2,7 +2,8 @@
 
 The viewer (Viser) listens on 127.0.0.1 only. The proxy forwards GETs (its page) and its websocket; the token
 in the path is the only key, because a browser tab or iframe cannot send the API's bearer token. Only the
-job's owner gets a token, and it dies with its viewer.
+job's owner gets a token, and it dies with its viewer. The proxy hands the token on in
+`frontend.viewer.TOKEN_HEADER`: the viewer's port refuses whatever comes without it.
 """
 
 from __future__ import annotations
@@ -27,7 +28,15 @@ from websockets.typing import Subprotocol
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep
 from backend.schemas import ErrorOut
 from backend.services.jobs import JobNotFound
-from backend.services.replay import ReplayManager, ReplayNotAvailable, ReplayUnavailable, Viewer, replay_results
+from backend.services.replay import (
+    ReplayManager,
+    ReplayNotAvailable,
+    ReplayUnavailable,
+    TooManyReplays,
+    Viewer,
+    replay_results,
+)
+from frontend.viewer import TOKEN_HEADER
 
 logger = logging.getLogger(__name__)
 
@@ -70,7 +79,8 @@ ReplaysDep = Annotated[ReplayManager, Depends(get_replays)]
     responses={
         404: {"model": ErrorOut, "description": "No such job in your account."},
         409: {"model": ErrorOut, "description": "The job is not a succeeded evaluation with stored trajectories."},
-        503: {"model": ErrorOut, "description": "Too many replays are open, or the viewer failed to start."},
+        429: {"model": ErrorOut, "description": "You have REPLAY_MAX_VIEWERS_PER_USER replays open already."},
+        503: {"model": ErrorOut, "description": "REPLAY_MAX_VIEWERS are open on this server, or the viewer failed."},
     },
 )
 async def open_replay(
@@ -86,7 +96,9 @@ async def open_replay(
     except ReplayNotAvailable as error:
         raise HTTPException(status.HTTP_409_CONFLICT, str(error)) from error
     try:
-        viewer = await replays.open(str(job_id), results_dir)
+        viewer = await replays.open(str(job_id), user.id, results_dir)
+    except TooManyReplays as error:
+        raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS, str(error)) from error
     except ReplayUnavailable as error:
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from error
     return ReplayOut(url=f"{REPLAY_PREFIX}/{viewer.token}/")
@@ -110,7 +122,7 @@ async def replay_without_slash(token: str, request: Request) -> RedirectResponse
 async def replay_page(token: str, path: str, request: Request) -> Response:
     """A file of the viewer's web client (``/`` is its page), as the viewer serves it."""
     viewer = _viewer(request, token)
-    headers = {"Accept-Encoding": request.headers.get("accept-encoding", "identity")}
+    headers = {"Accept-Encoding": request.headers.get("accept-encoding", "identity"), TOKEN_HEADER: viewer.token}
     try:
         async with (
             httpx.AsyncClient(timeout=PROXY_TIMEOUT_S) as client,
@@ -138,6 +150,7 @@ async def replay_socket(websocket: WebSocket, token: str) -> None:
         upstream = await websockets.connect(
             f"ws://127.0.0.1:{viewer.port}/",
             subprotocols=offered or None,
+            additional_headers={TOKEN_HEADER: viewer.token},
             # Scene messages carry whole meshes; Viser sends them uncompressed by design.
             max_size=None,
             compression=None,
