@@ -47,6 +47,10 @@ services:
   worker:
     build: .
     command: ["python", "-m", "worker"]
+    # Docker restarts a worker that dies; `docker compose stop` sends SIGTERM, on which the running job
+    # stops, a training writes its checkpoint, and the job goes back to the queue, within the grace period.
+    restart: unless-stopped
+    stop_grace_period: 5m
     environment:
       <<: *platform-env
       WORKER_QUEUES: cpu
