@@ -6,10 +6,11 @@ worker has lived for a minute; its running job resumes through the sweep for los
 A worker that refuses its settings is not started again: the supervisor exits with its status.
 
 SIGTERM, SIGINT or SIGHUP to the supervisor stops the worker warm (SIGTERM to its main process only): the
-running job stops, a training writes its checkpoint, and the job goes back to the queue. The worker runs in a
-session of its own, so that a Ctrl+C in the terminal reaches it only this way, not as a signal to its pool
-process; more signals while it stops change nothing, and after ``--stop-timeout-s`` it is killed (its job
-then resumes from its last periodic checkpoint). The worker gets SIGTERM too when the supervisor dies.
+running job stops, a training writes its checkpoint, and the job goes back to the queue. More signals while it
+stops change nothing, and after ``--stop-timeout-s`` it is killed (its job then resumes from its last periodic
+checkpoint). The worker runs in a session of its own, so that a terminal's Ctrl+C reaches it only this way: a
+second SIGINT would make Celery's shutdown cold and kill the job. The worker gets SIGTERM too when the
+supervisor dies.
 """
 
 from __future__ import annotations
@@ -91,7 +92,7 @@ class Supervisor:
         backoff_s = self.min_backoff_s
         while self._stop_signal is None:
             started = time.monotonic()
-            # Its own session: a Ctrl+C in the terminal must not reach the worker's pool process directly.
+            # Its own session: a terminal's repeated Ctrl+C must not reach the worker and make its shutdown cold.
             process = subprocess.Popen(self.command, start_new_session=True, preexec_fn=_terminate_with_parent())
             logger.info("worker started (pid %d)", process.pid)
             code = self._wait(process)
