@@ -67,6 +67,8 @@ def test_no_request_gets_a_server_error(server: Server, alice: str) -> None:
     )
     operations = [result.ok() for result in schema.get_all_operations()]
     assert len(operations) > 5
+    # /healthz answers 503 by design while no worker runs (these servers have none); test_api checks it.
+    operations = [operation for operation in operations if operation.path != "/healthz"]
     failures = [failure for operation in operations if (failure := _server_errors(operation, alice))]
     assert not failures, "\n\n".join(failures)
 
