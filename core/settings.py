@@ -68,6 +68,9 @@ class Settings(BaseSettings):
     worker_queues: str = Field(
         default="cpu", description="Comma-separated queues `python -m worker` consumes: cpu, gpu or both."
     )
+    worker_down_after_s: float = Field(
+        default=60.0, gt=0, le=3600, description="/healthz says the worker is down when none was alive for this long."
+    )
     replay_idle_s: float = Field(
         default=300.0, gt=0, le=86400, description="A replay viewer no browser has shown for this long stops."
     )
@@ -96,6 +99,9 @@ class Settings(BaseSettings):
         default=20 * 1024**3,
         ge=MEBIBYTE,
         description="What a user's uploads and job files may take; no new job or upload once reached.",
+    )
+    replay_max_viewers_per_user: int = Field(
+        default=2, ge=1, le=64, description="Replay viewers one user may have running at once."
     )
 
     @field_validator("simuser_data_dir", mode="before")
