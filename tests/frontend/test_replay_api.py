@@ -94,7 +94,8 @@ def _stack(tmp_path_factory: pytest.TempPathFactory, results: Path, **settings: 
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory, evaluation_results: Path) -> Iterator[ReplayStack]:
-    yield from _stack(tmp_path_factory, evaluation_results, REPLAY_IDLE_S=str(IDLE_S), REPLAY_MAX_VIEWERS="4")
+    # Room for every viewer the tests of this module open (each runs until the module ends).
+    yield from _stack(tmp_path_factory, evaluation_results, REPLAY_IDLE_S=str(IDLE_S), REPLAY_MAX_VIEWERS="6")
 
 
 def _viewer_pids(results_dir: Path) -> list[int]:
@@ -198,7 +199,9 @@ def test_nobody_else_opens_or_guesses_a_replay(stack: ReplayStack) -> None:
 
 @pytest.mark.slow
 def test_a_control_character_in_a_replay_path_is_404(stack: ReplayStack) -> None:
-    url = stack.open(stack.alice, stack.add_job("alice"))
+    # Carol's own: alice and bob keep their replay quota for the other tests.
+    carol = stack.server.create_user("carol")
+    url = stack.open(carol, stack.add_job("carol"))
     with stack.server.client() as anonymous:
         for path in ("index.html%00.png", "%0d%0aSet-Cookie:%20x=1", "a%7f"):
             response = anonymous.get(f"{url}{path}")
