@@ -34,14 +34,21 @@ def _progress_bar(progress) -> None:
 
 def _train(args: argparse.Namespace) -> None:
     from sim.config import load_config
+    from sim.start_user import resolve_start_user
     from sim.training import train
 
-    config = load_config(Path(args.config))
+    config_file, out = Path(args.config), Path(args.out)
+    config = load_config(config_file)
+    start = Path(args.init_folder) if args.init_folder else None
+    if config.training.init_from and not args.resume:
+        start = resolve_start_user(config.training.init_from, start)
     # SIGTERM and SIGINT stop cooperatively: the run ends with a checkpoint that --resume continues.
     stop = threading.Event()
     for signum in (signal.SIGTERM, signal.SIGINT):
         signal.signal(signum, lambda *_: stop.set())
-    result = train(config, Path(args.out), resume=args.resume, hooks=[_progress_bar], stop=stop, threads=args.threads)
+    result = train(
+        config, out, resume=args.resume, hooks=[_progress_bar], stop=stop, threads=args.threads, init_folder=start
+    )
     print(file=sys.stderr)
     if result.stopped:
         print(f"stopped at step {result.steps_done:,}; continue with --resume")
@@ -134,6 +141,8 @@ def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = 
     train.add_argument("--threads", type=int, default=None,
                        help="CPU threads for physics and PPO (default: every core this process may use); "
                             "give trainings that share a machine a share of its cores each")  # fmt: skip
+    train.add_argument("--init-folder", metavar="RUN",
+                       help="the run folder that training.init_from = 'run:<config>' names")  # fmt: skip
     train.set_defaults(run=_train)
 
     evaluate = commands.add_parser("evaluate", help="evaluate a trained user; writes trials, trajectories, summary")

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import re
 import tomllib
 import types
 import typing
@@ -25,6 +27,51 @@ from sim.tasks import task_entry
 
 class ConfigError(ValueError):
     """A config file or value that cannot be used; the message says which key and why."""
+
+
+# -- the user a training starts from ---------------------------------------------------------
+SHA256_PIN = "@sha256:"
+GIT_PREFIX = "git:"
+RUN_PREFIX = "run:"
+
+
+@dataclass(frozen=True)
+class StartReference:
+    """``training.init_from`` taken apart; :mod:`sim.start_user` finds and checks the user it names."""
+
+    source: str
+    """A shipped user's name or a run folder; with ``commit``, the user's folder in the repository; with
+    ``of_run``, the config file (from the repository's root) whose run it is."""
+    sha256: str = ""
+    """The checksum the user's ``policy.zip`` must have; empty: any."""
+    commit: str = ""
+    """The commit whose tree holds the user (``git:<commit>:<folder>``)."""
+    of_run: bool = False
+    """``run:<config file>``: the run that config trains, for a stage that no commit holds."""
+
+    @property
+    def pinned(self) -> bool:
+        """Whether this names one user for good, whatever is shipped or retrained later."""
+        return bool(self.sha256 or self.commit or self.of_run)
+
+
+def parse_start(init_from: str) -> StartReference:
+    """``training.init_from`` as a :class:`StartReference`; a malformed pin is a :class:`ConfigError`."""
+    where = f"training.init_from = {init_from!r}"
+    source, pin, sha256 = init_from.partition(SHA256_PIN)
+    if pin and not re.fullmatch(r"[0-9a-f]{64}", sha256):
+        raise ConfigError(f"{where}: {SHA256_PIN} must be followed by the 64 hex digits of the user's policy.zip")
+    if source.startswith(GIT_PREFIX):
+        commit, _, folder = source.removeprefix(GIT_PREFIX).partition(":")
+        if not re.fullmatch(r"[0-9a-f]{40}", commit) or not folder:
+            raise ConfigError(f"{where}: write git:<the commit's 40 hex digits>:<the user's folder in the repository>")
+        return StartReference(folder, sha256, commit=commit)
+    if source.startswith(RUN_PREFIX):
+        config_file = source.removeprefix(RUN_PREFIX)
+        if not config_file.endswith(".toml"):
+            raise ConfigError(f"{where}: write run:<the config file, from the repository's root>")
+        return StartReference(config_file, sha256, of_run=True)
+    return StartReference(source, sha256)
 
 
 @dataclass(frozen=True)
@@ -96,7 +143,11 @@ class TrainingSettings:
     """A run folder or shipped user (e.g. ``"pointing"``) whose policy weights and observation
     normalisation start this run instead of random ones: fine-tuning with new hyperparameters or
     task parameters, or reusing a trained controller for a related task (paper §5.2). Its
-    observation and action spaces must match this run's, unless ``init_partial``."""
+    observation and action spaces must match this run's, unless ``init_partial``.
+    A shipped user changes when it is retrained; a config that is a record names its start for good
+    (:func:`parse_start`): ``"tracking@sha256:<hex>"`` (the user's ``policy.zip`` must have that checksum),
+    ``"git:<commit>:sim/users/pointing"`` (the user as that commit holds it) or
+    ``"run:configs/<file>.toml"`` (the run that config trains, for a stage no commit holds)."""
     init_partial: bool = False
     """With ``init_from``: reuse a user trained on another task, which may observe less or other
     things than this run (e.g. the tracking user's reaching as the start of choice reaction).
@@ -108,6 +159,7 @@ class TrainingSettings:
 
     def __post_init__(self) -> None:
         check_bounds(self)
+        parse_start(self.init_from)
         if self.total_steps > MAX_CHECKPOINTS * self.checkpoint_every_steps:
             raise ValueError(
                 f"checkpoint_every_steps = {self.checkpoint_every_steps} would write more than {MAX_CHECKPOINTS} "
@@ -245,15 +297,64 @@ def from_mapping(cls: type, mapping: dict[str, Any], where: str = "") -> Any:
         raise ConfigError(f"[{where or 'top level'}]: {error}") from None
 
 
-def load_config(path: Path) -> RunConfig:
+EXTEND = "extend"
+"""The top-level key naming the config file a config extends (relative to its own folder)."""
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
     try:
         with open(path, "rb") as file:
-            data = tomllib.load(file)
+            return tomllib.load(file)
     except FileNotFoundError:
         raise ConfigError(f"config file {path} does not exist") from None
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{path} is not valid TOML: {error}") from None
-    return from_mapping(RunConfig, data)
+
+
+def config_chain(path: Path) -> list[tuple[Path, dict[str, Any]]]:
+    """The config file and the files it extends, root first, each with its own keys (``extend`` removed)."""
+    chain: list[tuple[Path, dict[str, Any]]] = []
+    path = Path(os.path.normpath(path))
+    while True:
+        if any(path.resolve() == seen.resolve() for seen, _ in chain):
+            names = " -> ".join(str(seen) for seen in [*(seen for seen, _ in reversed(chain)), path])
+            raise ConfigError(f"config files extend each other in a cycle: {names}")
+        data = _read_toml(path)
+        parent = data.pop(EXTEND, None)
+        chain.insert(0, (path, data))
+        if parent is None:
+            return chain
+        if not isinstance(parent, str):
+            raise ConfigError(f"{path}: extend must be a config file's name relative to this one, not {parent!r}")
+        parent_path = Path(os.path.normpath(path.parent / parent))
+        if not parent_path.is_file():
+            raise ConfigError(f"{path}: extend = {parent!r}, but there is no config file {parent_path}")
+        path = parent_path
+
+
+def merge_configs(parent: dict[str, Any], child: dict[str, Any]) -> dict[str, Any]:
+    """``child``'s keys over ``parent``'s: tables merge key by key, anything else (arrays such as
+    ``[[curriculum]]`` too) is replaced whole."""
+    merged = dict(parent)
+    for key, value in child.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = merge_configs(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def load_mapping(path: Path) -> dict[str, Any]:
+    """The keys of a config file merged over those of the files it extends."""
+    merged: dict[str, Any] = {}
+    for _, data in config_chain(path):
+        merged = merge_configs(merged, data)
+    return merged
+
+
+def load_config(path: Path) -> RunConfig:
+    """A run config from a TOML file and the files it extends (``extend = "<file>"``, recursively)."""
+    return from_mapping(RunConfig, load_mapping(path))
 
 
 def _to_plain(value: Any) -> Any:
@@ -315,3 +416,78 @@ def dump_config(config: RunConfig) -> str:
     lines: list[str] = []
     _toml_table(to_mapping(config), "", lines)
     return "\n".join(lines).lstrip("\n") + "\n"
+
+
+# -- comparing configs -----------------------------------------------------------------------
+def effective_mapping(config: RunConfig) -> dict[str, Any]:
+    """:func:`to_mapping` with ``task_params`` as the task's whole config (its defaults filled in), so that
+    two configs that train alike compare equal."""
+    mapping = to_mapping(config)
+    mapping["task_params"] = _to_plain(config.task_config())
+    return mapping
+
+
+def _flatten(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in mapping.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and value:
+            flat |= _flatten(value, f"{name}.")
+        else:
+            flat[name] = value
+    return flat
+
+
+def mapping_differences(ours: dict[str, Any], theirs: dict[str, Any]) -> list[str]:
+    """The keys in which two (nested) mappings differ, as ``key: ours -> theirs`` lines."""
+    a, b = _flatten(ours), _flatten(theirs)
+    keys = sorted(a.keys() | b.keys())
+    return [f"{key}: {a.get(key)!r} -> {b.get(key)!r}" for key in keys if a.get(key) != b.get(key)]
+
+
+def config_differences(ours: RunConfig, theirs: RunConfig) -> list[str]:
+    """The keys in which two configs train differently, as ``key: ours -> theirs`` lines."""
+    return mapping_differences(effective_mapping(ours), effective_mapping(theirs))
+
+
+def _without(mapping: dict[str, Any], key_path: tuple[str, ...]) -> dict[str, Any]:
+    head, *rest = key_path
+    trimmed = dict(mapping)
+    if rest:
+        trimmed[head] = _without(mapping[head], tuple(rest))
+    else:
+        del trimmed[head]
+    return trimmed
+
+
+def _leaves(mapping: dict[str, Any], prefix: tuple[str, ...] = ()) -> list[tuple[str, ...]]:
+    """Key paths of a parsed TOML table: values that are not tables, arrays (replaced whole) and empty tables."""
+    leaves = []
+    for key, value in mapping.items():
+        if isinstance(value, dict) and value:
+            leaves += _leaves(value, (*prefix, key))
+        else:
+            leaves.append((*prefix, key))
+    return leaves
+
+
+def restated_keys(path: Path) -> list[str]:
+    """The keys that a config file sets to what they are without it: what the file it extends resolves
+    to, or for a file that extends none the defaults (``task`` excepted: it says what the file is about)."""
+    chain = config_chain(path)
+    parent: dict[str, Any] = {}
+    for _, data in chain[:-1]:
+        parent = merge_configs(parent, data)
+    own = chain[-1][1]
+    resolved = effective_mapping(from_mapping(RunConfig, merge_configs(parent, own)))
+    restated = []
+    for key_path in _leaves(own):
+        if key_path == ("task",):
+            continue
+        try:
+            without = effective_mapping(from_mapping(RunConfig, merge_configs(parent, _without(own, key_path))))
+        except ConfigError:
+            continue  # the key is needed, whatever its value
+        if without == resolved:
+            restated.append(".".join(key_path))
+    return restated

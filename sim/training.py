@@ -43,6 +43,7 @@ from sim.config import ConfigError, RunConfig, dump_config
 from sim.env import SimUserEnv
 from sim.files import write_atomic
 from sim.perception import TargetPerception
+from sim.start_user import resolve_start_user
 from sim.vec_env import BatchVecEnv
 
 CHECKPOINTS = "checkpoints"
@@ -457,6 +458,8 @@ def train(
             raise ConfigError(f"the config differs from the one {run_dir} was started with; resume with that one")
     elif config_path.exists():
         raise ConfigError(f"{run_dir} already holds a run; pass --resume to continue it or choose another --out")
+    if config.training.init_from and checkpoint is None:
+        init_folder = resolve_start_user(config.training.init_from, init_folder)
     config_path.write_text(resolved)
     run_info = {"seed": config.training.seed, "versions": library_versions(), "started": time.time()}
     (run_dir / "run.json").write_text(json.dumps(run_info, indent=2) + "\n")
