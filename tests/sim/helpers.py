@@ -12,7 +12,12 @@ from sim.config import PerceptionSettings, PPOSettings, RunConfig, TrainingSetti
 from sim.env import SimUserEnv
 from sim.training import make_env, train
 
-CONFIGS = Path(__file__).parents[2] / "configs"
+REPOSITORY = Path(__file__).parents[2]
+CONFIGS = REPOSITORY / "configs"
+"""The canonical run configs: a few per task, the shipped users' stages among them."""
+EXPERIMENTS = REPOSITORY / "experiments"
+"""Run configs that are a record, in a folder per date."""
+RUN_CONFIGS = sorted([*CONFIGS.glob("*.toml"), *EXPERIMENTS.glob("*/*.toml")])
 
 
 def tiny_trained_run(

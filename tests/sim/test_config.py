@@ -22,7 +22,7 @@ from sim.perception import VisionConfig
 from sim.tasks import TASKS, task_entry
 from sim.tasks.pointing import PointingConfig
 from sim.training import Curriculum
-from tests.sim.helpers import CONFIGS
+from tests.sim.helpers import REPOSITORY, RUN_CONFIGS
 
 
 def write(tmp_path, text):
@@ -97,7 +97,7 @@ def test_resolved_config_reads_back_equal(tmp_path):
     assert load_config(write(tmp_path, dump_config(config))) == config
 
 
-@pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.toml")), ids=lambda path: path.stem)
+@pytest.mark.parametrize("path", RUN_CONFIGS, ids=lambda path: str(path.relative_to(REPOSITORY)))
 def test_every_config_makes_a_valid_task_at_every_curriculum_point(path):
     config = load_config(path)
     task_config = task_entry(config.task).config_class

@@ -1,9 +1,12 @@
-"""Config files with parents (``extend``) and pinned starts."""
+"""Config files with parents (``extend``), the layout of configs/ and experiments/, and pinned starts."""
+
+import subprocess
 
 import pytest
 
 from sim.config import ConfigError, config_chain, load_config, parse_start, restated_keys
 from sim.tasks.pointing import PointingConfig
+from tests.sim.helpers import CONFIGS, EXPERIMENTS, REPOSITORY, RUN_CONFIGS
 
 
 def write(folder, name, text):
@@ -139,6 +142,56 @@ n_steps = 128
     assert restated_keys(child) == ["task_params.dwell_time_s", "task_params.trial_timeout_s", "ppo.n_envs"]
     root = write(tmp_path, "root.toml", 'task = "pointing"\naction_rate_hz = 20.0\n[perception.vision]\n')
     assert restated_keys(root) == ["action_rate_hz"]
+
+
+@pytest.mark.parametrize("path", RUN_CONFIGS, ids=lambda path: str(path.relative_to(REPOSITORY)))
+def test_no_config_restates_what_its_parent_or_the_defaults_say(path):
+    assert restated_keys(path) == [], f"{path.name} sets keys to the values they have without it"
+
+
+def test_configs_hold_a_few_canonical_configs_per_task():
+    names = {path.stem for path in CONFIGS.glob("*.toml")}
+    assert {"pointing", "tracking", "choice_reaction", "remote_driving"} <= names
+    assert len(names) <= 16
+
+
+@pytest.mark.parametrize("path", sorted(EXPERIMENTS.glob("*/*.toml")), ids=lambda path: path.stem)
+def test_experiments_are_records_with_pinned_starts_and_parents(path):
+    assert path.parent.name[:4].isdigit(), "experiments lie in a folder per date (YYYY-MM-DD)"
+    assert (path.parent / "README.md").is_file(), "each date's folder has its log"
+    # A record extends only records: a canonical config in configs/ may change.
+    for parent, _ in config_chain(path):
+        assert parent.resolve().is_relative_to(EXPERIMENTS.resolve()), parent
+    init_from = load_config(path).training.init_from
+    assert not init_from or parse_start(init_from).pinned, f"{path.name}: init_from = {init_from!r} may move"
+
+
+@pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.toml")), ids=lambda path: path.stem)
+def test_canonical_configs_pin_their_starts_too(path):
+    init_from = load_config(path).training.init_from
+    assert not init_from or parse_start(init_from).pinned, f"{path.name}: init_from = {init_from!r} may move"
+
+
+def _git_pins():
+    pins = set()
+    for path in RUN_CONFIGS:
+        reference = parse_start(load_config(path).training.init_from)
+        if reference.commit:
+            pins.add((reference.commit, reference.source))
+        if reference.of_run:
+            assert (REPOSITORY / reference.source).is_file(), f"{path.name}: no config {reference.source}"
+    return sorted(pins)
+
+
+@pytest.mark.parametrize(("commit", "folder"), _git_pins())
+def test_git_pins_name_a_committed_user(commit, folder):
+    inside = subprocess.run(["git", "-C", str(REPOSITORY), "cat-file", "-t", commit], capture_output=True, text=True)
+    if inside.returncode != 0:
+        pytest.skip(f"{commit} is not in this checkout's history (a shallow clone?)")
+    found = subprocess.run(
+        ["git", "-C", str(REPOSITORY), "cat-file", "-e", f"{commit}:{folder}/policy.zip"], capture_output=True
+    )
+    assert found.returncode == 0, f"{commit} holds no {folder}/policy.zip"
 
 
 @pytest.mark.parametrize(
