@@ -34,6 +34,7 @@ def _progress_bar(progress) -> None:
 
 def _train(args: argparse.Namespace) -> None:
     from sim.config import load_config
+    from sim.provenance import write_run_provenance
     from sim.start_user import resolve_start_user
     from sim.training import train
 
@@ -49,6 +50,7 @@ def _train(args: argparse.Namespace) -> None:
     result = train(
         config, out, resume=args.resume, hooks=[_progress_bar], stop=stop, threads=args.threads, init_folder=start
     )
+    write_run_provenance(out, config_file, result.steps_done, result.wall_time_s, start)
     print(file=sys.stderr)
     if result.stopped:
         print(f"stopped at step {result.steps_done:,}; continue with --resume")
@@ -120,6 +122,27 @@ def _bench(args: argparse.Namespace) -> None:
         run(BenchConfig(seconds=args.seconds, vec_envs=args.envs))
 
 
+def _provenance(args: argparse.Namespace) -> None:
+    from sim.evaluation import SHIPPED_USERS, shipped_users
+    from sim.provenance import check_shipped, write_shipped
+
+    problems = []
+    for name in args.users or shipped_users():
+        folder = SHIPPED_USERS / name
+        if not folder.is_dir():
+            raise ValueError(f"no shipped user {name!r}; shipped users: {', '.join(shipped_users())}")
+        if args.write:
+            write_shipped(folder)
+        found = check_shipped(folder)
+        problems += found
+        print(f"{name}: {'ok' if not found else f'{len(found)} problem(s)'}")
+    if problems:
+        raise ValueError(
+            "provenance does not match:\n" + "\n".join(problems) + "\n(after a change that trains the same way, "
+            "simuser provenance --write records it anew)"
+        )
+
+
 def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = None) -> int:
     """``extra_commands`` (name -> help) are listed in the help; whoever passes them runs them."""
     parser = argparse.ArgumentParser(prog="simuser", description="simuser: simulated users for interface evaluation")
@@ -169,6 +192,12 @@ def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = 
     curve.add_argument("--episodes", type=int, default=10, help="episodes per checkpoint (default 10)")
     curve.add_argument("--rate-hz", type=float, default=100.0, help="policy rate (default 100)")
     curve.set_defaults(run=_curve)
+
+    provenance = commands.add_parser("provenance", help="check the shipped users' provenance.json (or --write it)")
+    provenance.add_argument("users", nargs="*", metavar="USER", help="shipped users (default: all)")
+    provenance.add_argument("--write", action="store_true",
+                            help="derive checksums, steps, wall times and configs anew and write them")  # fmt: skip
+    provenance.set_defaults(run=_provenance)
 
     args = parser.parse_args(argv)
     if args.command == "bench" and (args.seconds <= 0 or args.envs < 1):
