@@ -2,7 +2,7 @@ VENV ?= .venv
 PYTHON := $(VENV)/bin/python
 STAMP := $(VENV)/.simuser-setup
 
-.PHONY: setup test run bench lint clean
+.PHONY: setup test run bench lint docs clean
 
 setup: $(STAMP)
 
@@ -16,7 +16,11 @@ lint: setup
 	$(PYTHON) -m mypy sim core backend worker simuser frontend
 	$(VENV)/bin/lint-imports
 
-test: lint
+# The documentation, into the git-ignored build/site; --strict fails on a broken link or a page left out.
+docs: setup
+	$(PYTHON) -m mkdocs build --strict --quiet
+
+test: lint docs
 	$(PYTHON) -m pytest
 
 run: setup
