@@ -22,6 +22,7 @@ markdown_extensions:
 nav:
   - Home: index.md
   - User guide:
+      - Running the platform: guide/running.md
       - The web UI: guide/web-ui.md
       - The API: guide/api.md
       - Training and evaluation: guide/training.md

@@ -8,13 +8,14 @@
   steps/s and the current curriculum parameters);
 - ``policy.zip`` and ``vecnormalize.pkl`` when training finishes.
 
-Extension happens through callbacks only: progress hooks, a cooperative stop flag, checkpoints,
-the metrics log and the curriculum are each one callback.
+Extension happens through callbacks only, each a small stable-baselines3 callback composed in a
+``CallbackList``: the curriculum, the episode statistics, the metrics log with the progress hooks,
+checkpoints and the cooperative stop flag. Starting from a trained user's weights (``init_from``)
+is :mod:`sim.transfer`'s.
 """
 
 from __future__ import annotations
 
-import copy
 import importlib.util
 import itertools
 import json
@@ -42,8 +43,8 @@ from torch import nn
 from sim.config import ConfigError, RunConfig, dump_config
 from sim.env import SimUserEnv
 from sim.files import write_atomic
-from sim.perception import TargetPerception
 from sim.start_user import resolve_start_user
+from sim.transfer import initialise_from
 from sim.vec_env import BatchVecEnv
 
 CHECKPOINTS = "checkpoints"
@@ -192,62 +193,101 @@ class Progress:
 ProgressHook = Callable[[Progress], None]
 
 
-class TrainingCallback(BaseCallback):
-    """Episode statistics, metrics log, progress hooks, curriculum, checkpoints and the stop flag."""
+class CurriculumCallback(BaseCallback):
+    """Sets the envs' task parameters to the curriculum's at the start of training and of every rollout."""
 
-    def __init__(self, config: RunConfig, run_dir: Path, hooks: list[ProgressHook], stop: threading.Event | None):
+    def __init__(self, curriculum: Curriculum):
         super().__init__()
-        self.config = config
-        self.run_dir = run_dir
-        self.hooks = hooks
-        self.stop = stop
-        self.curriculum = Curriculum(config.curriculum)
-        self.stopped = False
-        self._hits: np.ndarray | None = None
-        self._targets: np.ndarray | None = None
-        self._returns: list[float] = []
-        self._lengths: list[int] = []
-        self._success: list[float] = []
-        self._last_checkpoint = 0
-        # Step and time at the previous rollout's end: the rate between two ends includes the update.
-        self._previous_report = (0, time.perf_counter())
-        self._applied_params: dict[str, Any] = {}
+        self.curriculum = curriculum
+        self.applied_params: dict[str, Any] = {}
+        """The task parameters last set, for the metrics log."""
+
+    def _apply(self) -> None:
+        params = self.curriculum.params_at(self.num_timesteps)
+        if params and params != self.applied_params:
+            self.training_env.env_method("update_task_config", **params)
+            self.applied_params = params
 
     def _on_training_start(self) -> None:
-        n = self.training_env.num_envs
-        self._hits, self._targets = np.zeros(n), np.zeros(n)
-        self._last_checkpoint = self.num_timesteps
-        self._previous_report = (self.num_timesteps, time.perf_counter())
-        self._apply_curriculum()
-
-    def _apply_curriculum(self) -> None:
-        params = self.curriculum.params_at(self.num_timesteps)
-        if params and params != self._applied_params:
-            self.training_env.env_method("update_task_config", **params)
-            self._applied_params = params
+        self._apply()
 
     def _on_rollout_start(self) -> None:
-        self._apply_curriculum()
+        self._apply()
 
     def _on_step(self) -> bool:
-        assert self._hits is not None and self._targets is not None
+        return True
+
+
+class EpisodeStatsCallback(BaseCallback):
+    """Return, length and success rate of every finished episode, for whichever callback reports them.
+
+    An episode's success rate is its hits over its trials, counted from the task's trial events in ``info``:
+    a trial ends with a hit, a timeout or (choice reaction) a press of the wrong button.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.returns: list[float] = []
+        self.lengths: list[int] = []
+        self.success_rates: list[float] = []
+        self._hits = np.zeros(0)
+        self._trials = np.zeros(0)
+
+    def _on_training_start(self) -> None:
+        self._hits, self._trials = np.zeros(self.training_env.num_envs), np.zeros(self.training_env.num_envs)
+
+    def _on_step(self) -> bool:
         for index, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
             self._hits[index] += bool(info.get("hit"))
-            # A trial ends with a hit, a timeout or (choice reaction) a press of the wrong button.
-            self._targets[index] += bool(info.get("hit") or info.get("timeout") or info.get("wrong_press"))
+            self._trials[index] += bool(info.get("hit") or info.get("timeout") or info.get("wrong_press"))
             if done:
                 if "episode" in info:
-                    self._returns.append(float(info["episode"]["r"]))
-                    self._lengths.append(int(info["episode"]["l"]))
-                if self._targets[index]:
-                    self._success.append(self._hits[index] / self._targets[index])
-                self._hits[index] = self._targets[index] = 0
-        if self.num_timesteps - self._last_checkpoint >= self.config.training.checkpoint_every_steps:
-            save_checkpoint(self.model, self.run_dir)
-            self._last_checkpoint = self.num_timesteps
-        if self.stop is not None and self.stop.is_set():
-            self.stopped = True
-            return False
+                    self.returns.append(float(info["episode"]["r"]))
+                    self.lengths.append(int(info["episode"]["l"]))
+                if self._trials[index]:
+                    self.success_rates.append(self._hits[index] / self._trials[index])
+                self._hits[index] = self._trials[index] = 0
+        return True
+
+    def recent(self, episodes: int = 100) -> dict[str, Any]:
+        """Means over the last ``episodes`` finished episodes (None before the first), and the episodes so far."""
+        recent = slice(-episodes, None)
+        return {
+            "episode_return": _mean(self.returns[recent]),
+            "success_rate": _mean(self.success_rates[recent]),
+            "episode_length": _mean(self.lengths[recent]),
+            "episodes": len(self.returns),
+        }
+
+
+def _mean(values: list) -> float | None:
+    return round(float(np.mean(values)), 4) if values else None
+
+
+class MetricsCallback(BaseCallback):
+    """At every rollout's end, one line of ``metrics.jsonl`` and a :class:`Progress` for each hook."""
+
+    def __init__(
+        self,
+        run_dir: Path,
+        total_steps: int,
+        hooks: list[ProgressHook],
+        episodes: EpisodeStatsCallback,
+        curriculum: CurriculumCallback,
+    ):
+        super().__init__()
+        self.path = run_dir / METRICS
+        self.total_steps = total_steps
+        self.hooks = hooks
+        self.episodes = episodes
+        self.curriculum = curriculum
+        # Step and time at the previous rollout's end: the rate between two ends includes the update.
+        self._previous_report = (0, time.perf_counter())
+
+    def _on_training_start(self) -> None:
+        self._previous_report = (self.num_timesteps, time.perf_counter())
+
+    def _on_step(self) -> bool:
         return True
 
     def _on_rollout_end(self) -> None:
@@ -255,29 +295,57 @@ class TrainingCallback(BaseCallback):
         now = time.perf_counter()
         steps_per_s = (self.num_timesteps - start_step) / max(now - start_time, 1e-9)
         self._previous_report = (self.num_timesteps, now)
-        recent = slice(-100, None)
         metrics: dict[str, Any] = {
             "step": self.num_timesteps,
             "time_s": round(time.time(), 3),
-            "episode_return": _mean(self._returns[recent]),
-            "success_rate": _mean(self._success[recent]),
-            "episode_length": _mean(self._lengths[recent]),
-            "episodes": len(self._returns),
+            **self.episodes.recent(),
             "steps_per_s": round(steps_per_s, 1),
-            **{f"curriculum_{k}": v for k, v in self._applied_params.items()},
+            **{f"curriculum_{k}": v for k, v in self.curriculum.applied_params.items()},
         }
-        with open(self.run_dir / METRICS, "a") as log:
+        with open(self.path, "a") as log:
             log.write(json.dumps(metrics) + "\n")
-        total = self.config.training.total_steps
         # The last rollout may overshoot total_steps (whole rollouts only): nothing is left then.
-        eta = max(0, total - self.num_timesteps) / steps_per_s if steps_per_s > 0 else math.inf
-        progress = Progress(self.num_timesteps, total, steps_per_s, eta, metrics)
+        eta = max(0, self.total_steps - self.num_timesteps) / steps_per_s if steps_per_s > 0 else math.inf
+        progress = Progress(self.num_timesteps, self.total_steps, steps_per_s, eta, metrics)
         for hook in self.hooks:
             hook(progress)
 
 
-def _mean(values: list) -> float | None:
-    return round(float(np.mean(values)), 4) if values else None
+class CheckpointCallback(BaseCallback):
+    """A checkpoint (:func:`save_checkpoint`: policy, optimiser and VecNormalize) every ``every_steps`` steps."""
+
+    def __init__(self, run_dir: Path, every_steps: int):
+        super().__init__()
+        self.run_dir = run_dir
+        self.every_steps = every_steps
+        self._last_checkpoint = 0
+
+    def _on_training_start(self) -> None:
+        self._last_checkpoint = self.num_timesteps
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self._last_checkpoint >= self.every_steps:
+            save_checkpoint(self.model, self.run_dir)
+            self._last_checkpoint = self.num_timesteps
+        return True
+
+
+class StopCallback(BaseCallback):
+    """Ends training at the next step once ``stop`` is set (by another thread: the worker's cancel).
+
+    :func:`train` writes a checkpoint whenever learning ends, so a stopped training can be resumed.
+    """
+
+    def __init__(self, stop: threading.Event):
+        super().__init__()
+        self.stop = stop
+        self.stopped = False
+        """True once the flag ended training."""
+
+    def _on_step(self) -> bool:
+        if self.stop.is_set():
+            self.stopped = True
+        return not self.stopped
 
 
 # -- checkpoints -----------------------------------------------------------------------------
@@ -318,101 +386,6 @@ def _wrap(vec: VecEnv, config: RunConfig) -> VecNormalize:
         norm_reward=training.normalize_rewards,
         gamma=config.ppo.gamma,
     )
-
-
-#: An observation whose running variance in the source user stayed below this was constant there
-#: (e.g. the tracking target's radius): the source's weights on it never mattered.
-CONSTANT_VARIANCE = 1e-6
-
-
-def _initialise_from(
-    model: PPO, env: VecNormalize, source: str, partial: bool = False, folder: Path | None = None
-) -> None:
-    """Copy a trained user's policy weights and observation statistics into a fresh model: the user
-    ``source`` names, found in ``folder`` when the caller resolved the name itself."""
-    from sim.evaluation import load_user  # evaluation imports this module
-
-    user = load_user(folder or source)
-    if partial:
-        _transfer(model, env, user, source)
-        return
-    for name in ("observation_space", "action_space"):
-        theirs, ours = getattr(user.policy, name), getattr(model, name)
-        if theirs != ours:
-            raise ConfigError(
-                f"training.init_from = {source!r}: its {name.replace('_', ' ')} {theirs} differs from this "
-                f"run's {ours}; use the same task and perception, or train from scratch"
-            )
-    try:
-        model.policy.load_state_dict(user.policy.policy.state_dict())
-    except RuntimeError as error:
-        raise ConfigError(
-            f"training.init_from = {source!r}: its network does not match this run's ppo settings "
-            f"(net_arch, vector_features, cnn_features): {str(error).splitlines()[0]}"
-        ) from None
-    if user.normalization is not None and env.norm_obs:
-        env.obs_rms = copy.deepcopy(user.normalization.obs_rms)
-    if user.normalization is not None and env.norm_reward:
-        # The value head was trained on returns scaled by these statistics.
-        env.ret_rms = copy.deepcopy(user.normalization.ret_rms)
-
-
-def _vector_layout(policy: Any) -> dict[str, slice]:
-    """Where each vector observation sits in the input of the policy's encoder, in the order
-    :class:`SimUserExtractor` concatenates them."""
-    layout, start = {}, 0
-    for key in policy.features_extractor.vector_keys:
-        size = int(np.prod(policy.observation_space[key].shape))
-        layout[key] = slice(start, start + size)
-        start += size
-    return layout
-
-
-def _transfer(model: PPO, env: VecNormalize, user: Any, source: str) -> None:
-    """``init_partial``: start from the policy of a user trained on another task (see
-    :attr:`sim.config.TrainingSettings.init_partial`)."""
-    theirs_space, ours_space = user.policy.observation_space, model.observation_space
-    assert isinstance(theirs_space, spaces.Dict) and isinstance(ours_space, spaces.Dict)
-    if user.policy.action_space != model.action_space:
-        raise ConfigError(f"training.init_from = {source!r}: it drives other actions ({user.policy.action_space})")
-    if "vision" in theirs_space.spaces or "vision" in ours_space.spaces:
-        raise ConfigError("training.init_partial reuses vector observations only; use it without vision")
-    theirs, ours = user.policy.policy.state_dict(), model.policy.state_dict()
-    encoder = "features_extractor.vector.0.weight"
-    # The encoder's weights are mapped below; pi_ and vf_features_extractor are the same module.
-    reused = [
-        key for key in ours
-        if key != encoder and not key.startswith(("mlp_extractor.value_net", "value_net", "pi_", "vf_"))
-    ]  # fmt: skip
-    for key in reused:
-        if key not in theirs or theirs[key].shape != ours[key].shape:
-            raise ConfigError(
-                f"training.init_from = {source!r}: its network does not match this run's ppo settings "
-                f"(net_arch, vector_features): {key} is {tuple(theirs.get(key, torch.empty(0)).shape)}, "
-                f"here {tuple(ours[key].shape)}"
-            )
-    state = {key: theirs[key].clone() for key in reused}
-    weight = torch.zeros_like(ours[encoder])
-    stats = user.normalization.obs_rms if user.normalization is not None else None
-    fresh_stats = copy.deepcopy(env.obs_rms) if env.norm_obs else None
-    theirs_layout, ours_layout = _vector_layout(user.policy.policy), _vector_layout(model.policy)
-    for key, ours_slice in ours_layout.items():
-        if key not in theirs_layout:
-            continue
-        theirs_slice = theirs_layout[key]
-        size, their_size = ours_slice.stop - ours_slice.start, theirs_slice.stop - theirs_slice.start
-        # The same observation of another size: only the target's leading values mean the same.
-        shared = size if size == their_size else TargetPerception.common_size if key == TargetPerception.key else 0
-        kept = np.array([i for i in range(shared) if stats is None or stats[key].var[i] >= CONSTANT_VARIANCE], int)
-        weight[:, ours_slice.start + kept] = theirs[encoder][:, theirs_slice.start + kept]
-        if fresh_stats is not None and stats is not None:
-            fresh_stats[key].mean[kept] = stats[key].mean[kept]
-            fresh_stats[key].var[kept] = stats[key].var[kept]
-            fresh_stats[key].count = stats[key].count
-    state[encoder] = weight
-    model.policy.load_state_dict(state, strict=False)
-    if fresh_stats is not None:
-        env.obs_rms = fresh_stats
 
 
 @dataclass(frozen=True)
@@ -480,15 +453,20 @@ def train(
         env = _wrap(vec, config)
         model = make_model(config, env, run_dir)
         if config.training.init_from:
-            _initialise_from(model, env, config.training.init_from, config.training.init_partial, init_folder)
-    callback = TrainingCallback(config, run_dir, list(hooks or []), stop)
+            initialise_from(model, env, config.training.init_from, config.training.init_partial, init_folder)
+    curriculum = CurriculumCallback(Curriculum(config.curriculum))
+    episodes = EpisodeStatsCallback()
+    stopper = StopCallback(stop or threading.Event())
+    metrics = MetricsCallback(run_dir, config.training.total_steps, list(hooks or []), episodes, curriculum)
+    checkpoints = CheckpointCallback(run_dir, config.training.checkpoint_every_steps)
+    callbacks = CallbackList([curriculum, episodes, metrics, checkpoints, stopper])
     start = time.perf_counter()
     remaining = config.training.total_steps - model.num_timesteps
     policy = None
     try:
         if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=CallbackList([callback]), reset_num_timesteps=False)
-        if not callback.stopped:
+            model.learn(total_timesteps=remaining, callback=callbacks, reset_num_timesteps=False)
+        if not stopper.stopped:
             policy = run_dir / FINAL_POLICY
             write_atomic(policy, lambda tmp: model.save(tmp))
             write_atomic(run_dir / FINAL_NORMALIZATION, lambda tmp: env.save(str(tmp)))
@@ -496,4 +474,4 @@ def train(
         save_checkpoint(model, run_dir)
         env.close()
     wall = time.perf_counter() - start
-    return TrainResult(model.num_timesteps, callback.stopped, wall, policy)
+    return TrainResult(model.num_timesteps, stopper.stopped, wall, policy)
