@@ -427,12 +427,13 @@ def effective_mapping(config: RunConfig) -> dict[str, Any]:
     return mapping
 
 
-def _flatten(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+def flatten_mapping(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested mapping as one level of dotted keys (an empty table is a value)."""
     flat: dict[str, Any] = {}
     for key, value in mapping.items():
         name = f"{prefix}{key}"
         if isinstance(value, dict) and value:
-            flat |= _flatten(value, f"{name}.")
+            flat |= flatten_mapping(value, f"{name}.")
         else:
             flat[name] = value
     return flat
@@ -440,7 +441,7 @@ def _flatten(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 
 def mapping_differences(ours: dict[str, Any], theirs: dict[str, Any]) -> list[str]:
     """The keys in which two (nested) mappings differ, as ``key: ours -> theirs`` lines."""
-    a, b = _flatten(ours), _flatten(theirs)
+    a, b = flatten_mapping(ours), flatten_mapping(theirs)
     keys = sorted(a.keys() | b.keys())
     return [f"{key}: {a.get(key)!r} -> {b.get(key)!r}" for key in keys if a.get(key) != b.get(key)]
 

@@ -19,8 +19,16 @@ import subprocess
 from pathlib import Path
 from typing import Any
 
-from sim.config import RunConfig, config_chain, effective_mapping, load_config, mapping_differences, parse_start
-from sim.start_user import CHECKOUT, _git, sha256_file
+from sim.config import (
+    RunConfig,
+    config_chain,
+    effective_mapping,
+    flatten_mapping,
+    load_config,
+    mapping_differences,
+    parse_start,
+)
+from sim.start_user import CHECKOUT, git_output, sha256_file
 
 PROVENANCE = "provenance.json"
 CHECKSUMMED = ("policy.zip", "vecnormalize.pkl", "config.toml")
@@ -144,7 +152,7 @@ def _stage_start(config: RunConfig, declared: dict[str, Any], repository: Path, 
     sha256 = reference.sha256 or None
     if reference.commit and not sha256:
         if use_git:
-            policy = _git(repository, "show", f"{reference.commit}:{reference.source}/policy.zip")
+            policy = git_output(repository, "show", f"{reference.commit}:{reference.source}/policy.zip")
             sha256 = hashlib.sha256(policy).hexdigest()
         else:
             sha256 = declared.get("start", {}).get("policy_sha256")
@@ -153,7 +161,7 @@ def _stage_start(config: RunConfig, declared: dict[str, Any], repository: Path, 
 
 def _shipped_in(folder: Path, repository: Path) -> dict[str, str] | None:
     policy = folder / "policy.zip"
-    line = _git(repository, "log", "-1", "--format=%H%x09%cs%x09%s", "--", _shown(policy, repository)).decode()
+    line = git_output(repository, "log", "-1", "--format=%H%x09%cs%x09%s", "--", _shown(policy, repository)).decode()
     if not line.strip():
         return None
     commit, date, subject = line.strip().split("\t", 2)
@@ -163,6 +171,13 @@ def _shipped_in(folder: Path, repository: Path) -> dict[str, str] | None:
 def write_shipped(folder: Path, repository: Path = CHECKOUT) -> None:
     """Rewrite ``folder``'s ``provenance.json`` with everything derived anew."""
     _write_json(folder / PROVENANCE, shipped_provenance(folder, repository))
+
+
+def _changed_keys(recorded: dict[str, Any], current: dict[str, Any]) -> list[str]:
+    """The recorded keys whose value now differs or that are gone. A key added since (a new field, whose
+    default keeps the old behaviour) is no change."""
+    kept = set(flatten_mapping(recorded))
+    return [line for line in mapping_differences(recorded, current) if line.split(":", 1)[0] in kept]
 
 
 def check_shipped(folder: Path, repository: Path = CHECKOUT) -> list[str]:
@@ -184,8 +199,8 @@ def check_shipped(folder: Path, repository: Path = CHECKOUT) -> list[str]:
         where = f"{folder.name}: stage {ours['config']}"
         if ours["metrics_sha256"] != theirs.get("metrics_sha256"):
             problems.append(f"{where}: {ours['metrics']} has changed")
-        if ours["resolved_config"] != theirs.get("resolved_config"):
-            changed = mapping_differences(theirs.get("resolved_config") or {}, ours["resolved_config"])
+        changed = _changed_keys(theirs.get("resolved_config") or {}, ours["resolved_config"])
+        if changed:
             problems.append(f"{where} resolves to another config than recorded (was -> now): " + "; ".join(changed))
         for key in ("extends", "steps", "wall_time_s", "start"):
             if ours[key] != theirs.get(key):

@@ -41,7 +41,8 @@ def cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "simuser"
 
 
-def _git(repository: Path, *args: str) -> bytes:
+def git_output(repository: Path, *args: str) -> bytes:
+    """What ``git -C repository <args>`` prints; a failure is a one-line :class:`ConfigError`."""
     try:
         done = subprocess.run(["git", "-C", str(repository), *args], capture_output=True, check=False)
     except FileNotFoundError:
@@ -57,15 +58,14 @@ def committed_user(commit: str, folder: str, repository: Path = CHECKOUT) -> Pat
     target = cache_dir() / "git" / commit / folder
     if (target / "policy.zip").is_file():
         return target
-    names = set(_git(repository, "ls-tree", "--name-only", f"{commit}:{folder}").decode().split())
+    names = set(git_output(repository, "ls-tree", "--name-only", f"{commit}:{folder}").decode().split())
     if "policy.zip" not in names:
         raise ConfigError(f"{commit}:{folder} holds no policy.zip")
     target.mkdir(parents=True, exist_ok=True)
     for name in USER_FILES:
         if name in names:
-            write_atomic(
-                target / name, partial(Path.write_bytes, data=_git(repository, "show", f"{commit}:{folder}/{name}"))
-            )
+            data = git_output(repository, "show", f"{commit}:{folder}/{name}")
+            write_atomic(target / name, partial(Path.write_bytes, data=data))
     return target
 
 

@@ -48,6 +48,10 @@ def test_a_changed_file_or_config_is_reported(tmp_path):
     for file in (SHIPPED_USERS / "tracking").iterdir():
         (folder / file.name).write_bytes(file.read_bytes())
     assert check_shipped(folder, REPOSITORY) == []
+    record = json.loads((folder / PROVENANCE).read_text())
+    del record["stages"][0]["resolved_config"]["ppo"]["target_kl"]  # as if the field were added since
+    (folder / PROVENANCE).write_text(json.dumps(record))
+    assert check_shipped(folder, REPOSITORY) == []
     (folder / "vecnormalize.pkl").write_bytes(b"other")
     record = json.loads((folder / PROVENANCE).read_text())
     record["stages"][0]["resolved_config"]["ppo"]["n_envs"] = 8
