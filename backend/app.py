@@ -15,6 +15,7 @@ from backend.api.router import API_PREFIX, api_router
 from backend.api.routes import health, replay
 from backend.services.devices import upload_limit_message
 from backend.services.replay import ReplayManager
+from backend.services.tasks import TaskCatalog
 from backend.web import WEB_DIR, WebFiles
 from core.db import create_db_engine, create_session_factory
 from core.queue import JobQueue
@@ -32,6 +33,7 @@ def create_app(settings: Settings) -> FastAPI:
         engine=engine,
         session_factory=create_session_factory(engine),
         store=ArtifactStore(settings.artifacts_dir),
+        tasks=TaskCatalog(settings.task_describe_timeout_s),
     )
     replays = ReplayManager.from_settings(settings)
 

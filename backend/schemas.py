@@ -258,6 +258,29 @@ class MeOut(BaseModel):
     name: str
 
 
+class TaskOut(BaseModel):
+    """A task the platform runs, as its config in ``sim`` declares it."""
+
+    name: str = Field(description="What a run config's task names.")
+    title: str = Field(description="The task's name for people.")
+    env_id: str = Field(description="Its Gymnasium id.")
+    description: str
+    parameters: dict[str, Any] = Field(
+        description="JSON Schema of the task's config (a training's task_params): types, defaults, ranges, docs."
+    )
+    job_parameters: dict[str, Any] = Field(
+        description="JSON Schema of the parameters an evaluation's task_params may set; no properties: none."
+    )
+    variants: list[str] = Field(description="What an evaluation's variant may name; empty: the task has none.")
+    takes_devices: bool = Field(description="Whether an evaluation may place a device (task.device).")
+
+
+class TaskListOut(BaseModel):
+    """Every task the platform runs, by name."""
+
+    tasks: list[TaskOut]
+
+
 class TrainedUserOut(BaseModel):
     """A trained user that an evaluation can use."""
 

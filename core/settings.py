@@ -50,6 +50,9 @@ class Settings(BaseSettings):
     job_config_check_timeout_s: float = Field(
         default=60.0, gt=0, le=600, description="Wall-clock limit for checking one training config."
     )
+    task_describe_timeout_s: float = Field(
+        default=60.0, gt=0, le=600, description="Wall-clock limit for `python -m sim.tasks`, which the API runs once."
+    )
     job_soft_time_limit_s: float = Field(
         default=72 * _HOUR_S, gt=0, description="A job still running after this fails, its checkpoint written."
     )

@@ -1,5 +1,5 @@
-"""Request dependencies, as `Annotated` aliases: the app's context, a database session, the job queue and the
-current user."""
+"""Request dependencies, as `Annotated` aliases: the app's context, a database session, the job queue, the tasks'
+descriptions and the current user."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.auth import user_for_token
+from backend.services.tasks import TaskCatalog
 from core.models import User
 from core.queue import JobQueue
 from core.settings import Settings
@@ -30,6 +31,7 @@ class AppContext:
     engine: Engine
     session_factory: sessionmaker[Session]
     store: ArtifactStore
+    tasks: TaskCatalog
 
 
 def get_context(request: Request) -> AppContext:
@@ -50,6 +52,11 @@ def get_store(context: ContextDep) -> ArtifactStore:
     return context.store
 
 
+def get_tasks(context: ContextDep) -> TaskCatalog:
+    """The app's descriptions of the tasks (asked for on first use)."""
+    return context.tasks
+
+
 def get_session(context: ContextDep) -> Iterator[Session]:
     """A database session for one request, closed (and rolled back if uncommitted) afterwards."""
     with context.session_factory() as session:
@@ -64,6 +71,7 @@ def get_queue(request: Request) -> JobQueue:
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 StoreDep = Annotated[ArtifactStore, Depends(get_store)]
 SessionDep = Annotated[Session, Depends(get_session)]
+TasksDep = Annotated[TaskCatalog, Depends(get_tasks)]
 QueueDep = Annotated[JobQueue, Depends(get_queue)]
 
 _bearer = HTTPBearer(auto_error=False, description="An API token from `python -m backend users create NAME`.")
