@@ -73,30 +73,35 @@ class TrainJobIn(BaseModel):
     )
 
 
-#: How far from the shoulder a device may sit, per axis, in metres.
-_DEVICE_REACH_M = 2.0
 #: MJCF names the API accepts as target sites (anchored: pydantic searches a pattern rather than matching it whole).
 _SITE_NAME = re.compile(r"^[^\x00-\x1f]{1,200}$")
 
-Metres = Annotated[float, Field(ge=-_DEVICE_REACH_M, le=_DEVICE_REACH_M)]
-Degrees = Annotated[float, Field(ge=-360, le=360)]
+#: Three finite numbers; their bounds are the evaluated task's (`backend.services.tasks`).
+Vector3 = tuple[float, float, float]
 
 
 class DevicePlacementIn(BaseModel):
-    """One of your devices, where it sits in front of the simulated user, and which of its sites are targets."""
+    """One of your devices, where it sits in front of the simulated user, and which of its sites are targets.
+
+    Position and orientation take the bounds and defaults of the evaluated user's task: its ``device_position_m``
+    and ``device_euler_deg`` parameters in ``GET /api/v1/tasks``."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     id: UUID = Field(description="A device from POST /api/v1/devices.")
-    position_m: tuple[Metres, Metres, Metres] = Field(
-        default=(0.55, -0.10, 0.0),
+    position_m: Vector3 | None = Field(
+        default=None,
         description=(
             "Where the device's origin sits relative to the user's right shoulder, in metres: forward, left, up. "
-            "The default is the centre of the paper's target plane."
+            "Unset: the task's default (its device_position_m), the centre of the paper's target plane."
         ),
     )
-    euler_deg: tuple[Degrees, Degrees, Degrees] = Field(
-        default=(0.0, 0.0, 0.0), description="The device's orientation as MJCF euler angles (x, y, z), in degrees."
+    euler_deg: Vector3 | None = Field(
+        default=None,
+        description=(
+            "The device's orientation as MJCF euler angles (x, y, z), in degrees. Unset: the task's default "
+            "(its device_euler_deg)."
+        ),
     )
     target_sites: list[Annotated[str, Field(pattern=_SITE_NAME.pattern)]] | None = Field(
         default=None,
@@ -108,28 +113,6 @@ class DevicePlacementIn(BaseModel):
         ),
         examples=[["target_play", "target_stop"]],
     )
-
-
-class PointingParamsIn(BaseModel):
-    """Pointing parameters to evaluate with instead of the ones the user was trained with (paper §4.2 defaults)."""
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-    dwell_time_s: float | None = Field(default=None, ge=0.02, le=5, description="Time inside a target that hits it.")
-    trial_timeout_s: float | None = Field(default=None, ge=0.5, le=30, description="A trial without a hit ends so.")
-    targets_per_episode: int | None = Field(default=None, ge=1, le=100)
-    target_radius_min_m: float | None = Field(default=None, ge=0.005, le=0.5, description="Random targets.")
-    target_radius_max_m: float | None = Field(default=None, ge=0.005, le=0.5, description="Random targets.")
-    iso_target_count: int | None = Field(default=None, ge=2, le=64, description="Targets on the ISO circle.")
-    iso_target_radius_m: float | None = Field(default=None, ge=0.005, le=0.5)
-    iso_circle_radius_m: float | None = Field(default=None, ge=0.02, le=0.5)
-
-    @model_validator(mode="after")
-    def _radii_in_order(self) -> Self:
-        low, high = self.target_radius_min_m, self.target_radius_max_m
-        if low is not None and high is not None and low > high:
-            raise ValueError("target_radius_min_m must not exceed target_radius_max_m")
-        return self
 
 
 class EvaluateTaskIn(BaseModel):
@@ -145,19 +128,28 @@ class EvaluateTaskIn(BaseModel):
     rate_hz: float = Field(
         default=100.0, ge=20, le=500, description="Policy (control) rate during the evaluation, in Hz."
     )
-    variant: Literal["random", "iso", "device"] | None = Field(
+    variant: Annotated[str, Field(max_length=64)] | None = Field(
         default=None,
         description=(
-            "Target layout: 'random' on the paper's plane, 'iso' (ISO 9241-9 circle) or 'device' (the device's "
-            "target sites). Unset: 'device' with a device, else the one the user was trained with."
+            "Target layout, one of the user's task's variants (GET /api/v1/tasks), e.g. pointing's 'random' on the "
+            "paper's plane, 'iso' (ISO 9241-9 circle) or 'device' (the device's target sites). Unset: 'device' "
+            "with a device, else the one the user was trained with."
         ),
     )
     device: DevicePlacementIn | None = Field(
-        default=None, description="A device to evaluate on; its target sites are the targets unless variant says else."
+        default=None,
+        description=(
+            "A device to evaluate on, for a task that takes devices; its target sites are the targets unless "
+            "variant says else."
+        ),
     )
-    task_params: PointingParamsIn = Field(
-        default_factory=PointingParamsIn,
-        description="Task parameters that differ from the trained user's; unset keep theirs.",
+    task_params: dict[str, Any] = Field(
+        default_factory=dict,
+        description=(
+            "Task parameters that differ from the trained user's; unset keep theirs. Each must be one of the user's "
+            "task's job_parameters (GET /api/v1/tasks: a JSON Schema with their types, ranges and defaults)."
+        ),
+        examples=[{"dwell_time_s": 0.3, "targets_per_episode": 10}],
     )
     seed: int = Field(default=0, ge=0, le=2**31 - 1, description="Seed of the episodes.")
 

@@ -2,7 +2,8 @@
 
 A training config is checked by ``python -m sim.check_config`` in a child process, which runs `sim.config`
 (the one definition of a config) without bringing MuJoCo into the server; the job stores the resolved
-config it prints. The worker checks it again when it runs the job.
+config it prints. The worker checks it again when it runs the job. An evaluation is checked against the
+description of the evaluated user's task (`backend.services.tasks`).
 """
 
 from __future__ import annotations
@@ -23,10 +24,18 @@ from uuid import UUID
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
-from backend.schemas import EvaluateTaskIn, JobState
+from backend.schemas import EvaluateTaskIn, JobState, TaskOut
 from backend.services import quotas, trained_users
 from backend.services.devices import CHECKER_ERROR_PREFIX
 from backend.services.quotas import Quotas
+from backend.services.tasks import (
+    FieldError,
+    TaskCatalog,
+    evaluation_errors,
+    resolved_placement,
+    resolved_task_params,
+    takes,
+)
 from core.job_files import REPORT_HTML, REPORT_PDF, SUMMARY, TRAJECTORIES, TRIALS, JobFiles
 from core.models import Device, Job, JobKind, JobStatus, utc_now
 from core.queue import JobQueue
@@ -66,6 +75,14 @@ class JobNotFound(LookupError):
 
 class JobRejected(ValueError):
     """The job cannot run as asked (a bad config, an unusable user); the message says why in one line."""
+
+
+class JobInvalid(JobRejected):
+    """Fields of the request break the rules of its task; ``errors`` says where and how, as pydantic would."""
+
+    def __init__(self, errors: list[FieldError]) -> None:
+        super().__init__("; ".join(f"{'.'.join(map(str, error['loc']))}: {error['msg']}" for error in errors))
+        self.errors = errors
 
 
 class JobCheckFailed(RuntimeError):
@@ -155,7 +172,7 @@ def check_start(session: Session, owner_id: int, init_from: object) -> None:
     if init_from in (None, ""):
         return
     if isinstance(init_from, str) and init_from.startswith(trained_users.SHIPPED_PREFIX):
-        _shipped_user_task(init_from, field="training.init_from")
+        _shipped_user_config(init_from, field="training.init_from")
         return
     try:
         job_id = str(UUID(str(init_from)))
@@ -192,39 +209,61 @@ def _succeeded_training(session: Session, owner_id: int, job_id: str) -> Job:
 
 
 def submit_evaluate_job(
-    session: Session, queue: JobQueue, limits: Limits, *, owner_id: int, task: EvaluateTaskIn
+    session: Session, queue: JobQueue, limits: Limits, catalog: TaskCatalog, *, owner_id: int, task: EvaluateTaskIn
 ) -> Job:
     """Store an evaluation of a shipped user or of one of the owner's succeeded training jobs within the owner's
-    quotas, then enqueue it."""
+    quotas, then enqueue it; its variant, device placement and task parameters are checked against the user's
+    task as ``catalog`` describes it (`TasksUnavailable` when it cannot)."""
     source_id = task.training_job_id
     if source_id is not None:
-        user_task = str(_succeeded_training(session, owner_id, source_id).config.get("task", "pointing"))
+        trained = dict(_succeeded_training(session, owner_id, source_id).config)
     else:
-        user_task = _shipped_user_task(task.user, field="task.user")
-    changed_params = task.task_params.model_dump(mode="json", exclude_none=True)
-    pointing_only = [name for name in ("variant", "device") if getattr(task, name) is not None]
-    pointing_only += ["task_params"] if changed_params else []
-    if user_task != "pointing" and pointing_only:
-        raise JobRejected(
-            f"{task.user} is a {user_task} user; {', '.join(pointing_only)} apply to pointing users only: "
-            "leave them out to evaluate it on its own task"
-        )
+        trained = _shipped_user_config(task.user, field="task.user")
+    user_task = str(trained.get("task", "pointing"))
+    problems = request_problems(task.task_params, "task.task_params")
+    if problems:
+        raise JobRejected("; ".join(problems[:3]))
+    described = catalog.task(user_task)
+    if described is None:
+        raise JobRejected(f"{task.user} is a {user_task} user, a task this server does not run")
+    _check_applicable(task, described, catalog.describe().tasks)
+    trained_params = trained.get("task_params")
+    errors = evaluation_errors(task, described, trained_params if isinstance(trained_params, dict) else {})
+    if errors:
+        raise JobInvalid(errors)
+    config = task.model_dump(mode="json")
+    # Only the parameters the request changes: the rest are the trained user's.
+    config["task_params"] = resolved_task_params(described, task.task_params)
     device_id = None
     if task.device is not None:
         device_id = str(task.device.id)
         _check_device_targets(session, owner_id, device_id, task)
+        config["device"] = resolved_placement(described, config["device"])
     quotas.check_job(
         session, limits.artifacts_dir, owner_id, limits.quotas, kind=JobKind.EVALUATE, episodes=task.episodes
     )
-    config = task.model_dump(mode="json")
-    # Only the parameters the request changes: the rest are the trained user's.
-    config["task_params"] = changed_params
     job = Job(owner_id=owner_id, kind=JobKind.EVALUATE.value, config=config, device_id=device_id)
     return _submit(session, queue, job)
 
 
-def _shipped_user_task(user: str, *, field: str) -> str:
-    """The task the shipped user ``shipped:<name>`` was trained for; `JobRejected` listing them if none is
+def _check_applicable(task: EvaluateTaskIn, described: TaskOut, tasks: Sequence[TaskOut]) -> None:
+    """A variant, device or task parameters only for a user whose task has them; `JobRejected` naming the tasks
+    that do."""
+    given = [name for name in ("variant", "device") if getattr(task, name) is not None]
+    given += ["task_params"] if task.task_params else []
+    refused = [name for name in given if not takes(described, name)]
+    if not refused:
+        return
+    takers = [other.name for other in tasks if all(takes(other, name) for name in refused)]
+    users = f"{' and '.join(takers)} users only" if takers else "no task's users"
+    raise JobRejected(
+        f"{task.user} is a {described.name} user; {', '.join(refused)} apply to {users}: "
+        "leave them out to evaluate it on its own task"
+    )
+
+
+def _shipped_user_config(user: str, *, field: str) -> dict[str, Any]:
+    """The run config the shipped user ``shipped:<name>`` was trained with; `JobRejected` listing them if none is
     shipped so."""
     name = user.removeprefix(trained_users.SHIPPED_PREFIX)
     folder = trained_users.shipped_users_dir()
@@ -232,7 +271,7 @@ def _shipped_user_task(user: str, *, field: str) -> str:
     if shipped is None:
         listed = ", ".join(user.id for user in trained_users.shipped_users(folder)) or "none are installed"
         raise JobRejected(f"{field}: no shipped user {name!r}; shipped users: {listed}")
-    return str(shipped.config.get("task", "pointing"))
+    return shipped.config
 
 
 def _check_device_targets(session: Session, owner_id: int, device_id: str, task: EvaluateTaskIn) -> None:

@@ -20,6 +20,7 @@ from sqlalchemy.orm import Session
 from backend.schemas import DevicePlacementIn, EvaluateTaskIn
 from backend.services.jobs import JobRejected, Limits, request_problems, submit_evaluate_job, submit_train_job
 from backend.services.quotas import QuotaExceeded, Quotas, check_job, storage_bytes
+from backend.services.tasks import TaskCatalog
 from backend.services.trained_users import trained_users
 from backend.services.users import create_user
 from core.models import Device, Job, JobKind, JobStatus
@@ -29,6 +30,8 @@ from tests.backend.conftest import REPO_ROOT
 
 #: A queue no rejected job reaches; a job that got through would fail on it.
 UNUSED_QUEUE = JobQueue(Celery("unused", broker="memory://"))
+#: The tasks as the API learns them (``python -m sim.tasks``), asked once for this module.
+TASKS = TaskCatalog(timeout_s=60)
 
 
 @pytest.fixture
@@ -62,7 +65,7 @@ class Submit:
         return submit_train_job(self.session, UNUSED_QUEUE, self.limits, owner_id=owner_id, task=task)
 
     def evaluate(self, owner_id: int, task: EvaluateTaskIn) -> Job:
-        return submit_evaluate_job(self.session, UNUSED_QUEUE, self.limits, owner_id=owner_id, task=task)
+        return submit_evaluate_job(self.session, UNUSED_QUEUE, self.limits, TASKS, owner_id=owner_id, task=task)
 
 
 @pytest.fixture

@@ -1,5 +1,5 @@
-"""``GET /api/v1/tasks`` over HTTP against a real server (SQLite, then PostgreSQL), and the child process that
-describes the tasks, failing in each way it can."""
+"""``GET /api/v1/tasks`` and the evaluation checks derived from it: over HTTP against a real server (SQLite, then
+PostgreSQL), and the child process that describes the tasks, failing in each way it can."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 
 from backend.services.tasks import TaskCatalog, TasksUnavailable, describe_tasks
-from tests.backend.conftest import REPO_ROOT, Server, free_port, running_server, server_env
+from tests.backend.conftest import BUTTON_XML, REPO_ROOT, Server, free_port, running_server, server_env
 
 
 def sim_tasks() -> dict[str, Any]:
@@ -46,6 +46,76 @@ def test_the_tasks_are_listed_with_their_parameters_as_json_schema(server: Serve
     assert (dwell["type"], dwell["exclusiveMinimum"], dwell["maximum"], dwell["default"]) == ("number", 0, 10, 0.5)
     assert (tasks["tracking"]["variants"], tasks["tracking"]["takes_devices"]) == ([], False)
     assert answer.json() == sim_tasks()
+
+
+def test_a_job_parameter_out_of_its_range_is_422_naming_it_and_the_rule(server: Server) -> None:
+    token = server.create_user("ranges")
+    bad = {
+        "dwell_time_s": (0, "0 is less than or equal to the minimum of 0"),
+        "targets_per_episode": (1001, "1001 is greater than the maximum of 1000"),
+        "iso_target_count": (2.5, "2.5 is not of type 'integer'"),
+        "plane_depth_m": (0.1, "not a parameter an evaluation may set; those are: target_radius_min_m, "),
+    }
+    with server.client(token) as client:
+        answers = {
+            name: client.post(
+                "/api/v1/jobs",
+                json={"kind": "evaluate", "task": {"user": "shipped:pointing", "task_params": {name: value}}},
+            )
+            for name, (value, _) in bad.items()
+        }
+        # The user's own minimum radius (0.05, the default) is above this maximum.
+        crossed = client.post(
+            "/api/v1/jobs",
+            json={
+                "kind": "evaluate",
+                "task": {"user": "shipped:pointing", "task_params": {"target_radius_max_m": 0.03}},
+            },
+        )
+        grid = client.post(
+            "/api/v1/jobs", json={"kind": "evaluate", "task": {"user": "shipped:pointing", "variant": "grid"}}
+        )
+        queued = client.get("/api/v1/jobs").json()["total"]
+    for name, (value, message) in bad.items():
+        assert answers[name].status_code == 422, answers[name].text
+        (error,) = answers[name].json()["detail"]
+        assert error["loc"] == ["body", "evaluate", "task", "task_params", name]
+        assert error["msg"].startswith(message) and error["input"] == value
+    assert crossed.status_code == 422
+    assert crossed.json()["detail"][0]["loc"][-2:] == ["task_params", "target_radius_max_m"]
+    assert crossed.json()["detail"][0]["msg"] == "target_radius_min_m must not exceed target_radius_max_m (0.05 > 0.03)"
+    assert grid.status_code == 422
+    assert grid.json()["detail"][0]["msg"] == "must be one of the pointing task's variants: random, iso, device"
+    assert queued == 0
+
+
+def test_an_evaluation_stores_the_tasks_default_placement_and_whole_numbers(server: Server) -> None:
+    token = server.create_user("placer")
+    pointing = next(task for task in sim_tasks()["tasks"] if task["name"] == "pointing")["parameters"]["properties"]
+    with server.client(token) as client:
+        device = client.post("/api/v1/devices", files={"file": ("button.xml", BUTTON_XML, "text/xml")}).json()
+        task = {"user": "shipped:pointing", "device": {"id": device["id"]}, "task_params": {"targets_per_episode": 3.0}}
+        submitted = client.post("/api/v1/jobs", json={"kind": "evaluate", "task": task})
+        assert submitted.status_code == 202, submitted.text
+        client.post(f"/api/v1/jobs/{submitted.json()['id']}/cancel")
+    config = submitted.json()["config"]
+    assert config["device"]["position_m"] == pointing["device_position_m"]["default"]
+    assert config["device"]["euler_deg"] == pointing["device_euler_deg"]["default"]
+    assert config["task_params"] == {"targets_per_episode": 3}
+    assert isinstance(config["task_params"]["targets_per_episode"], int)
+
+
+def test_a_device_placement_out_of_the_tasks_bounds_is_422(server: Server) -> None:
+    token = server.create_user("reacher")
+    with server.client(token) as client:
+        device = client.post("/api/v1/devices", files={"file": ("button.xml", BUTTON_XML, "text/xml")}).json()
+        task = {"user": "shipped:pointing", "device": {"id": device["id"], "euler_deg": [0, 400, 0]}}
+        answer = client.post("/api/v1/jobs", json={"kind": "evaluate", "task": task})
+    assert answer.status_code == 422
+    (error,) = answer.json()["detail"]
+    assert (
+        error["loc"][-3:] == ["device", "euler_deg", 1] and error["msg"] == "400.0 is greater than the maximum of 360"
+    )
 
 
 def test_the_tasks_are_described_once_and_a_failure_is_asked_again(tmp_path: Path) -> None:
@@ -83,12 +153,16 @@ def test_a_description_that_does_not_come_or_makes_no_sense_is_refused(code: str
         describe_tasks(0.5 if "sleep" in code else 60, python(code))
 
 
-def test_without_the_tasks_listing_answers_503_in_one_line(tmp_path: Path) -> None:
+def test_without_the_tasks_listing_and_evaluating_answer_503_in_one_line(tmp_path: Path) -> None:
     # No child process describes the tasks within a millisecond.
     env = {**server_env(tmp_path / "data", None, free_port()), "TASK_DESCRIBE_TIMEOUT_S": "0.001"}
     with running_server(env, tmp_path / "server.log") as server:
         token = server.create_user("hurried")
         with server.client(token) as client:
             listed = client.get("/api/v1/tasks")
-    assert listed.status_code == 503
+            evaluated = client.post("/api/v1/jobs", json={"kind": "evaluate", "task": {"user": "shipped:pointing"}})
+            queued = client.get("/api/v1/jobs").json()["total"]
+    assert listed.status_code == evaluated.status_code == 503
     assert listed.json() == {"detail": "the task descriptions did not come within 0.001 s; try again later"}
+    assert evaluated.json() == {"detail": "the task descriptions did not come within 0.001 s; nothing was queued"}
+    assert queued == 0

@@ -1,5 +1,6 @@
 """The web UI's form checks (frontend/web/js/validate.js) give the API's verdicts: what the API refuses, the form
-refuses before sending it, and what the form sends, the API takes."""
+refuses before sending it, and what the form sends, the API takes. The API's verdict on an evaluation is its body's
+schema and the checks against the evaluated user's task (here the shipped pointing user's)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import pytest
 from pydantic import ValidationError
 
 from backend.schemas import EvaluateJobIn
+from backend.services.tasks import TaskCatalog, evaluation_errors
 from sim.tasks.pointing import PointingConfig
 from tests.backend.conftest import REPO_ROOT
 
@@ -63,12 +65,18 @@ TASK_PARAM_CASES: list[dict[str, Any]] = [
 ]
 
 
+#: The tasks as the API learns them.
+TASKS = TaskCatalog(timeout_s=60)
+
+
 def _api_accepts(task: dict[str, Any]) -> bool:
     try:
-        EvaluateJobIn.model_validate({"kind": "evaluate", "task": task})
+        job = EvaluateJobIn.model_validate({"kind": "evaluate", "task": task})
     except ValidationError:
         return False
-    return True
+    pointing = TASKS.task("pointing")
+    assert pointing is not None
+    return not evaluation_errors(job.task, pointing, trained={})
 
 
 def _pointing_accepts(params: dict[str, Any]) -> bool:

@@ -11,6 +11,7 @@ from sqlalchemy.orm import Session
 
 from backend.schemas import EvaluateTaskIn, JobOut
 from backend.services.jobs import Limits, QueueUnavailable, cancel_job, submit_evaluate_job
+from backend.services.tasks import TaskCatalog
 from backend.services.users import create_user
 from core.models import Job, JobKind, JobStatus, utc_now
 from core.queue import JobQueue
@@ -115,7 +116,8 @@ def test_a_job_the_queue_does_not_take_is_marked_failed(tmp_path: Path, session:
     owner_id = new_user_id(session)
     with pytest.raises(QueueUnavailable, match=r"^the job queue is unreachable"):
         task = EvaluateTaskIn(user="shipped:pointing")
-        submit_evaluate_job(session, queue, Limits.from_settings(unreachable), owner_id=owner_id, task=task)
+        limits, tasks = Limits.from_settings(unreachable), TaskCatalog(unreachable.task_describe_timeout_s)
+        submit_evaluate_job(session, queue, limits, tasks, owner_id=owner_id, task=task)
     queue.close()
     (stored,) = session.query(Job).filter(Job.owner_id == owner_id).all()
     assert (stored.status, stored.error) == ("failed", "the job queue did not take the job; submit it again")

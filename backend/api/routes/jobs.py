@@ -6,14 +6,16 @@ from typing import Annotated, Any
 from uuid import UUID
 
 from fastapi import APIRouter, Body, HTTPException, Path, Query, status
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse
 
-from backend.api.deps import CurrentUser, QueueDep, SessionDep, SettingsDep
+from backend.api.deps import CurrentUser, QueueDep, SessionDep, SettingsDep, TasksDep
 from backend.schemas import ErrorOut, EvaluateJobIn, JobIn, JobOut, JobPage, JobState, TrainJobIn
 from backend.services import jobs
 from backend.services.jobs import (
     JobCheckFailed,
     JobFinished,
+    JobInvalid,
     JobNotFound,
     JobRejected,
     QueueUnavailable,
@@ -21,6 +23,7 @@ from backend.services.jobs import (
     ResultsNotReady,
 )
 from backend.services.quotas import QuotaExceeded
+from backend.services.tasks import TasksUnavailable
 from core.models import JobKind
 
 MAX_OFFSET = 2**62
@@ -40,9 +43,17 @@ _PLOT_NAME = r"^[A-Za-z0-9_-]{1,64}$"
     status_code=status.HTTP_202_ACCEPTED,
     responses={
         413: {"model": ErrorOut, "description": "The body is over MAX_JSON_BODY_BYTES."},
-        422: {"description": "The config or task is not usable (the detail says why), or the body is malformed."},
+        422: {
+            "description": (
+                "The config or task is not usable (the detail says why, in one line), or the body is malformed or "
+                "breaks its task's rules (the detail lists the fields, as for any invalid body)."
+            )
+        },
         429: {"model": ErrorOut, "description": "One of your quotas would be exceeded; the detail names it."},
-        503: {"model": ErrorOut, "description": "The config could not be checked, or the queue is unreachable."},
+        503: {
+            "model": ErrorOut,
+            "description": "The config or the tasks could not be checked, or the queue is unreachable.",
+        },
     },
 )
 def submit_job(
@@ -50,6 +61,7 @@ def submit_job(
     session: SessionDep,
     queue: QueueDep,
     settings: SettingsDep,
+    tasks: TasksDep,
     user: CurrentUser,
 ) -> JobOut:
     """Queue a training or evaluation job; poll it with `GET /api/v1/jobs/{id}`."""
@@ -59,12 +71,16 @@ def submit_job(
             submitted = jobs.submit_train_job(session, queue, limits, owner_id=user.id, task=job.task)
         else:
             assert isinstance(job, EvaluateJobIn)
-            submitted = jobs.submit_evaluate_job(session, queue, limits, owner_id=user.id, task=job.task)
+            submitted = jobs.submit_evaluate_job(session, queue, limits, tasks, owner_id=user.id, task=job.task)
+    except JobInvalid as error:
+        # Where pydantic would have put them, had the task's rules been the body's schema.
+        body = ("body", JobKind.EVALUATE.value, "task")
+        raise RequestValidationError([{**item, "loc": (*body, *item["loc"])} for item in error.errors]) from error
     except JobRejected as error:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from error
     except QuotaExceeded as error:
         raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS, str(error)) from error
-    except JobCheckFailed as error:
+    except (JobCheckFailed, TasksUnavailable) as error:
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, f"{error}; nothing was queued") from error
     except QueueUnavailable as error:
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, f"{error}; try again later") from error
