@@ -13,13 +13,31 @@ import pytest
 from pydantic import ValidationError
 
 from backend.schemas import EvaluateJobIn
+from backend.services.jobs import TARGET_SITE_PREFIX
 from backend.services.tasks import TaskCatalog, evaluation_errors
+from sim.tasks.pointing import TARGET_SITE_PREFIX as TASK_TARGET_SITE_PREFIX
 from sim.tasks.pointing import PointingConfig
 from tests.backend.conftest import REPO_ROOT
+from tests.frontend.api_answers import api_answers
 
 VERDICTS_SCRIPT = REPO_ROOT / "tests" / "frontend" / "js" / "verdicts.mjs"
 DEVICE_ID = "0b7a9c3e-58f4-4a44-9a8e-3f1d2c4b5a69"
 BASE = {"user": "shipped:pointing", "episodes": 10, "rate_hz": 100.0, "seed": 0}
+
+TASK_PARAMS_OF_AN_EVALUATION: list[dict[str, Any]] = [
+    {},
+    {"dwell_time_s": 0.2, "targets_per_episode": 3, "iso_target_count": 20},
+    {"dwell_time_s": 0},
+    {"dwell_time_s": 10.01},
+    {"targets_per_episode": 2.5},
+    {"targets_per_episode": 1000},
+    {"iso_target_count": 1},
+    {"target_radius_min_m": 0.1, "target_radius_max_m": 0.1},
+    {"target_radius_max_m": 0.04},
+    {"target_radius_min_m": 0.2},
+    {"plane_depth_m": 0.1},
+    {"variant": "iso"},
+]
 
 EVALUATE_CASES: list[dict[str, Any]] = [
     BASE,
@@ -39,6 +57,7 @@ EVALUATE_CASES: list[dict[str, Any]] = [
     *({**BASE, "device": {"id": DEVICE_ID, "position_m": [x, 0, 0]}} for x in (-2, 2, 2.001, -2.5)),
     {**BASE, "device": {"id": DEVICE_ID, "position_m": [0, 0]}},
     *({**BASE, "device": {"id": DEVICE_ID, "euler_deg": [0, angle, 0]}} for angle in (-360, 360, 360.5)),
+    *({**BASE, "task_params": params} for params in TASK_PARAMS_OF_AN_EVALUATION),
     *({**BASE, "device": {"id": DEVICE_ID, "target_sites": sites}} for sites in ([], ["target"], ["a"] * 100)),
     {**BASE, "device": {"id": DEVICE_ID, "target_sites": ["a"] * 101}},
     {**BASE, "device": {"id": "not-an-id"}},
@@ -88,24 +107,26 @@ def _pointing_accepts(params: dict[str, Any]) -> bool:
 
 
 @pytest.fixture(scope="module")
-def verdicts() -> dict[str, list[list[str]]]:
+def verdicts(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     node = shutil.which("node")
     if node is None:
         pytest.fail("node is not installed; scripts/setup.sh installs it")
     stricter = [{**BASE, "device": {"id": DEVICE_ID, "target_sites": [name]}} for name in STRICTER_SITE_NAMES]
-    cases = {"evaluate": [*EVALUATE_CASES, *stricter], "task_params": TASK_PARAM_CASES}
+    cases = {
+        **api_answers(tmp_path_factory.mktemp("data")),
+        "evaluate": [*EVALUATE_CASES, *stricter],
+        "task_params": TASK_PARAM_CASES,
+    }
     result = subprocess.run(
         [node, str(VERDICTS_SCRIPT)], input=json.dumps(cases), capture_output=True, text=True, timeout=60, check=False
     )
     assert result.returncode == 0, result.stderr
-    answer: dict[str, list[list[str]]] = json.loads(result.stdout)
+    answer: dict[str, Any] = json.loads(result.stdout)
     return answer
 
 
 @pytest.mark.parametrize("index", range(len(EVALUATE_CASES)))
-def test_the_form_refuses_an_evaluation_exactly_when_the_api_does(
-    verdicts: dict[str, list[list[str]]], index: int
-) -> None:
+def test_the_form_refuses_an_evaluation_exactly_when_the_api_does(verdicts: dict[str, Any], index: int) -> None:
     task = EVALUATE_CASES[index]
     wrong = verdicts["evaluate"][index]
     assert (not wrong) == _api_accepts(task), f"{task}: the form finds {wrong or 'nothing'} wrong"
@@ -113,7 +134,7 @@ def test_the_form_refuses_an_evaluation_exactly_when_the_api_does(
 
 @pytest.mark.parametrize("index", range(len(TASK_PARAM_CASES)))
 def test_the_form_refuses_task_parameters_exactly_when_the_pointing_task_does(
-    verdicts: dict[str, list[list[str]]], index: int
+    verdicts: dict[str, Any], index: int
 ) -> None:
     params = TASK_PARAM_CASES[index]
     wrong = verdicts["task_params"][index]
@@ -121,9 +142,14 @@ def test_the_form_refuses_task_parameters_exactly_when_the_pointing_task_does(
 
 
 def test_the_form_refuses_site_names_with_control_characters_or_over_200_characters(
-    verdicts: dict[str, list[list[str]]],
+    verdicts: dict[str, Any],
 ) -> None:
     assert verdicts["evaluate"][len(EVALUATE_CASES) :] == [["target_sites"]] * len(STRICTER_SITE_NAMES)
     for name in STRICTER_SITE_NAMES:
         assert not _api_accepts({**BASE, "device": {"id": DEVICE_ID, "target_sites": [name]}}), repr(name)
     assert _api_accepts({**BASE, "device": {"id": DEVICE_ID, "target_sites": ["x" * 200, "Knöpfe #1"]}})
+
+
+def test_the_form_ticks_the_sites_the_api_and_the_task_take_as_targets(verdicts: dict[str, Any]) -> None:
+    # Written in three places: the tasks' declarations carry it only in prose.
+    assert verdicts["target_site_prefix"] == TARGET_SITE_PREFIX == TASK_TARGET_SITE_PREFIX

@@ -133,6 +133,30 @@ export function uploadDevice(file, { name = null, onProgress = () => {} } = {}) 
   });
 }
 
+/** `load()`'s answer, asked once and kept while the page lives (asked again after a failure). */
+function once(load) {
+  let answer = null;
+  return () => {
+    answer ??= load().catch((error) => {
+      answer = null;
+      throw error;
+    });
+    return answer;
+  };
+}
+
+/** The API's OpenAPI document (public, outside /api/v1): the request bodies' own bounds and defaults. */
+async function openapi() {
+  let response;
+  try {
+    response = await fetch('/openapi.json');
+  } catch (error) {
+    throw new ApiError(0, `the server cannot be reached (${error.message})`);
+  }
+  if (!response.ok) throw await errorOf(response);
+  return response.json();
+}
+
 /** Fetch a file that needs the bearer header (a link cannot send it) and save it as `filename`. */
 async function download(path, filename) {
   const data = await blob(path);
@@ -143,6 +167,9 @@ async function download(path, filename) {
 export const api = {
   me: (token) => json('GET', '/me', { token }),
   trainedUsers: () => json('GET', '/trained-users'),
+  /** The tasks and their parameters as JSON Schema; the server's answer does not change while it runs. */
+  tasks: once(() => json('GET', '/tasks')),
+  openapi: once(openapi),
 
   devices: () => json('GET', '/devices'),
   device: (id) => json('GET', `/devices/${id}`),

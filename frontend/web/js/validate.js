@@ -1,25 +1,22 @@
-// Client-side checks that mirror the API's (backend/schemas.py, sim's PointingConfig), so that a form
-// says what is wrong before it is sent. The API checks again and its answer is shown as well.
+// Client-side checks that give the API's verdicts, so that a form says what is wrong before it is sent: against the
+// evaluated user's task as GET /api/v1/tasks declares it, and the request's own bounds from /openapi.json (see
+// schema.js). The API checks again and its answer is shown as well.
 // Pure functions: each takes what the form would send and returns {field: message} for what is wrong.
 
-/** EvaluateTaskIn's bounds. */
-export const EVALUATE_LIMITS = Object.freeze({
-  episodes: { min: 1, max: 1000 },
-  rate_hz: { min: 20, max: 500 },
-  seed: { min: 0, max: 2 ** 31 - 1 },
-});
-/** Target layouts of an evaluation; 'device' points at a device's sites and needs a device. */
-export const VARIANTS = Object.freeze(['random', 'iso', 'device']);
-/** Layouts a training's pointing task takes (PointingConfig.variant). */
-export const TRAINING_VARIANTS = Object.freeze(['random', 'iso']);
-/** DevicePlacementIn's bounds: metres from the shoulder per axis, degrees per axis, target sites. */
-export const PLACEMENT_LIMITS = Object.freeze({
-  position_m: { min: -2, max: 2 },
-  euler_deg: { min: -360, max: 360 },
-  target_sites: { min: 1, max: 100 },
-});
-export const DEFAULT_PLACEMENT = Object.freeze({ position_m: [0.55, -0.1, 0.0], euler_deg: [0, 0, 0] });
-export const TARGET_SITE_PREFIX = 'target';
+import {
+  DEVICE_VARIANT,
+  TARGET_SITE_PREFIX,
+  defaultsOf,
+  placementSchema,
+  problemOf,
+  propertiesOf,
+  rangePairs,
+  rangeText,
+  trainingVariants,
+  unitOf,
+  wordsOf,
+} from './schema.js';
+
 /** The largest upload the API takes by default (MAX_UPLOAD_BYTES may lower it; the API then says so). */
 const MAX_UPLOAD_BYTES = 50 * 1024 * 1024;
 const DEVICE_FILE_SUFFIXES = Object.freeze(['.xml', '.zip']);
@@ -27,24 +24,9 @@ const DEVICE_FILE_SUFFIXES = Object.freeze(['.xml', '.zip']);
 const SHIPPED_USER = /^shipped:[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$/;
 // Canonical ids only: the form offers ids from the API's own lists.
 const UUID = /^[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}$/i;
+const SITE_NAME = /^[^\x00-\x1f]{1,200}$/;
 
 const isNumber = (value) => typeof value === 'number' && Number.isFinite(value);
-
-function integerIn(value, { min, max }) {
-  if (!isNumber(value)) return 'enter a whole number';
-  if (!Number.isInteger(value)) return 'must be a whole number';
-  if (value < min || value > max) {
-    const lowest = min.toLocaleString('en');
-    return max === Number.MAX_SAFE_INTEGER ? `must be at least ${lowest}` : `must be from ${lowest} to ${max.toLocaleString('en')}`;
-  }
-  return null;
-}
-
-function numberIn(value, { min, max }) {
-  if (!isNumber(value)) return 'enter a number';
-  if (value < min || value > max) return `must be from ${min} to ${max}`;
-  return null;
-}
 
 function collect(checks) {
   const errors = {};
@@ -56,60 +38,97 @@ function isUuid(value) {
   return typeof value === 'string' && UUID.test(value);
 }
 
+const given = (value) => value !== undefined && value !== null;
+
 /**
- * The evaluation task: user, episodes, rate_hz, variant, seed, and the optional device placement; with
- * `deviceSites` (the chosen device's sites) its target sites are checked against them.
+ * Parameters against an object schema: each by its own schema, unknown ones named, and every range
+ * (*_min* ≤ *_max*) in order once merged over `base`, where `params` sets one of its ends.
  */
-export function validateEvaluateTask(task, { deviceSites = null } = {}) {
-  const known = new Set(['user', 'episodes', 'rate_hz', 'variant', 'seed', 'device']);
+function checkParams(params, schema, base) {
+  const properties = propertiesOf(schema);
+  const errors = {};
+  for (const [name, value] of Object.entries(params)) {
+    const problem = name in properties ? problemOf(value, properties[name]) : `is not a parameter to set here; those are: ${Object.keys(properties).join(', ')}`;
+    if (problem) errors[name] = problem;
+  }
+  const merged = { ...base, ...params };
+  for (const [low, high] of rangePairs(schema)) {
+    if (errors[low] || errors[high] || !(low in params || high in params)) continue;
+    if (isNumber(merged[low]) && isNumber(merged[high]) && merged[low] > merged[high]) {
+      if (high in params) errors[high] = `must not be less than the ${wordsOf(low)} (${merged[low]})`;
+      else errors[low] = `must not be more than the ${wordsOf(high)} (${merged[high]})`;
+    }
+  }
+  return errors;
+}
+
+/**
+ * The evaluation task: user, episodes, rate_hz, variant, seed, the optional device placement and task_params, by
+ * `limits` (`requestLimits` of the API's OpenAPI document) and `taskInfo` (the evaluated user's task in
+ * GET /api/v1/tasks; the user was trained with `trainedParams`). With `deviceSites` (the chosen device's sites)
+ * its target sites are checked against them.
+ */
+export function validateEvaluateTask(task, { taskInfo, limits, trainedParams = {}, deviceSites = null }) {
+  const known = new Set(['user', 'episodes', 'rate_hz', 'variant', 'seed', 'device', 'task_params']);
   const unknown = Object.keys(task).filter((key) => !known.has(key));
   const errors = collect({
     user:
       typeof task.user === 'string' && (SHIPPED_USER.test(task.user) || isUuid(task.user))
         ? null
         : "choose a trained user ('shipped:<name>' or one of your training jobs)",
-    episodes: 'episodes' in task ? integerIn(task.episodes, EVALUATE_LIMITS.episodes) : null,
-    rate_hz: 'rate_hz' in task ? numberIn(task.rate_hz, EVALUATE_LIMITS.rate_hz) : null,
-    seed: 'seed' in task ? integerIn(task.seed, EVALUATE_LIMITS.seed) : null,
+    episodes: 'episodes' in task ? problemOf(task.episodes, limits.episodes) : null,
+    rate_hz: 'rate_hz' in task ? problemOf(task.rate_hz, limits.rate_hz) : null,
+    seed: 'seed' in task ? problemOf(task.seed, limits.seed) : null,
     variant:
-      task.variant === undefined || task.variant === null || VARIANTS.includes(task.variant)
+      !given(task.variant) || taskInfo.variants.includes(task.variant)
         ? null
-        : `must be one of ${VARIANTS.join(', ')}`,
+        : taskInfo.variants.length
+          ? `must be one of ${taskInfo.variants.join(', ')}`
+          : `a ${taskInfo.name} user has no variants`,
   });
   if (unknown.length) errors.task = `unknown field(s): ${unknown.join(', ')}`;
-  const hasDevice = task.device !== undefined && task.device !== null;
-  if (hasDevice) Object.assign(errors, validateDevicePlacement(task.device, {
+  if (given(task.device)) {
+    if (!taskInfo.takes_devices) errors.device = `a ${taskInfo.name} user is evaluated without a device`;
+    else Object.assign(errors, validateDevicePlacement(task.device, {
+      taskInfo,
+      limits,
       sites: deviceSites,
-      pointsAtSites: task.variant == null || task.variant === 'device',
+      pointsAtSites: !given(task.variant) || task.variant === DEVICE_VARIANT,
     }));
-  else if (task.variant === 'device') errors.variant = "the device's target sites need a device: choose one";
+  } else if (task.variant === DEVICE_VARIANT) errors.variant = "the device's target sites need a device: choose one";
+  const params = task.task_params ?? {};
+  if (Object.keys(params).length && !Object.keys(propertiesOf(taskInfo.job_parameters)).length) {
+    errors.task_params = `a ${taskInfo.name} user takes no task parameters`;
+  } else {
+    Object.assign(errors, checkParams(params, taskInfo.job_parameters, { ...defaultsOf(taskInfo.parameters), ...trainedParams }));
+  }
   return errors;
 }
 
-function vector3(value, { min, max }, unit) {
+function vector3(value, schema, unit) {
   if (!Array.isArray(value) || value.length !== 3 || !value.every(isNumber)) return 'enter three numbers';
-  return value.every((item) => item >= min && item <= max) ? null : `each must be from ${min} to ${max} ${unit}`;
+  return value.every((item) => problemOf(item, schema.items) === null) ? null : `each must be ${rangeText(schema.items, unit)}`;
 }
 
-const SITE_NAME = /^[^\x00-\x1f]{1,200}$/;
-
 /**
- * The device of an evaluation: {id, position_m, euler_deg, target_sites}. With `sites` (the device's, from its
- * summary) the target sites are checked against them, as the API does when the targets are the device's.
+ * The device of an evaluation: {id, position_m, euler_deg, target_sites}, within the bounds of `taskInfo`'s
+ * config and `limits`. With `sites` (the device's, from its summary) the target sites are checked against them,
+ * as the API does when the targets are the device's.
  */
-export function validateDevicePlacement(device, { sites = null, pointsAtSites = true } = {}) {
+export function validateDevicePlacement(device, { taskInfo, limits, sites = null, pointsAtSites = true }) {
   const known = new Set(['id', 'position_m', 'euler_deg', 'target_sites']);
   const unknown = Object.keys(device).filter((key) => !known.has(key));
+  const placed = (field) => (given(device[field]) ? vector3(device[field], placementSchema(taskInfo, field), unitOf(field)) : null);
   const errors = collect({
     device: isUuid(device.id) ? (unknown.length ? `unknown field(s): ${unknown.join(', ')}` : null) : 'choose one of your devices',
-    position_m: device.position_m === undefined ? null : vector3(device.position_m, PLACEMENT_LIMITS.position_m, 'm'),
-    euler_deg: device.euler_deg === undefined ? null : vector3(device.euler_deg, PLACEMENT_LIMITS.euler_deg, '°'),
+    position_m: placed('position_m'),
+    euler_deg: placed('euler_deg'),
   });
   const targets = device.target_sites;
-  const { min, max } = PLACEMENT_LIMITS.target_sites;
-  if (targets !== undefined && targets !== null) {
-    if (!Array.isArray(targets) || targets.length < min) errors.target_sites = 'tick at least one site as a target';
-    else if (targets.length > max) errors.target_sites = `tick at most ${max} sites`;
+  const { minItems: fewest, maxItems: most } = limits.target_sites;
+  if (given(targets)) {
+    if (!Array.isArray(targets) || targets.length < fewest) errors.target_sites = 'tick at least one site as a target';
+    else if (targets.length > most) errors.target_sites = `tick at most ${most} sites`;
     else if (!targets.every((name) => typeof name === 'string' && SITE_NAME.test(name))) {
       errors.target_sites = 'site names are 1 to 200 characters without control characters';
     } else if (sites && pointsAtSites) {
@@ -122,40 +141,25 @@ export function validateDevicePlacement(device, { sites = null, pointsAtSites = 
   return errors;
 }
 
-/** PointingConfig's rules (sim/tasks/pointing.py) for the task parameters the form sets. */
-export function validateTaskParams(params) {
-  const errors = collect({
-    variant:
-      params.variant === undefined || TRAINING_VARIANTS.includes(params.variant)
-        ? null
-        : `must be one of ${TRAINING_VARIANTS.join(', ')}`,
-    targets_per_episode:
-      params.targets_per_episode === undefined ? null : integerIn(params.targets_per_episode, { min: 1, max: Number.MAX_SAFE_INTEGER }),
-    target_radius_min_m: positive(params.target_radius_min_m),
-    target_radius_max_m: positive(params.target_radius_max_m),
-    dwell_time_s: positive(params.dwell_time_s),
-    trial_timeout_s: positive(params.trial_timeout_s),
-  });
-  const { target_radius_min_m: low, target_radius_max_m: high } = params;
-  if (!errors.target_radius_min_m && !errors.target_radius_max_m && isNumber(low) && isNumber(high) && low > high) {
-    errors.target_radius_max_m = 'must not be smaller than the smallest radius';
-  }
+/**
+ * A training's task parameters, by the config of `taskInfo` (GET /api/v1/tasks): each within its schema, ranges
+ * in order, and a variant a training can take (not the device's: a training names no device).
+ */
+export function validateTaskParams(params, taskInfo) {
+  const { variant, ...others } = params;
+  const allowed = trainingVariants(taskInfo);
+  const errors = checkParams(others, taskInfo.parameters, defaultsOf(taskInfo.parameters));
+  if (variant !== undefined && !allowed.includes(variant)) errors.variant = `must be one of ${allowed.join(', ')}`;
   return errors;
 }
 
-function positive(value) {
-  if (value === undefined) return null;
-  if (!isNumber(value)) return 'enter a number';
-  return value > 0 ? null : 'must be more than 0';
-}
-
-/** A training task as the form builds it: task, task_params and training.total_steps. */
-export function validateTrainTask(task) {
-  const errors = validateTaskParams(task.task_params ?? {});
+/** A training task as the form builds it: task, task_params and training.total_steps, for the task `taskInfo`. */
+export function validateTrainTask(task, { taskInfo }) {
+  const errors = validateTaskParams(task.task_params ?? {}, taskInfo);
   const steps = task.training?.total_steps;
-  const stepsError = steps === undefined ? null : integerIn(steps, { min: 1, max: Number.MAX_SAFE_INTEGER });
+  const stepsError = steps === undefined ? null : problemOf(steps, { type: 'integer', minimum: 1 });
   if (stepsError) errors.total_steps = stepsError;
-  if (task.task !== undefined && task.task !== 'pointing') errors.task = "the only task so far is 'pointing'";
+  if (task.task !== undefined && task.task !== taskInfo.name) errors.task = `the form trains ${taskInfo.name} users only`;
   return errors;
 }
 

@@ -183,25 +183,46 @@ async function startEvaluation(page, device) {
   check(await page.getByLabel('target_play').isChecked(), 'target_play is not ticked');
   check(!(await page.getByLabel('label', { exact: true }).isChecked()), 'the site "label" is ticked');
 
+  // The form is built from the tasks' declarations: a field per job parameter of pointing with its schema's
+  // default and bounds, and the device where the task puts it by default.
+  const pointing = (await apiGet('/tasks')).tasks.find((task) => task.name === 'pointing');
+  const parameters = Object.entries(pointing.job_parameters.properties);
+  const params = form.locator('[data-testid="task-params"]');
+  check((await params.locator('input').count()) === parameters.length, `the form has ${await params.locator('input').count()} task parameters, pointing ${parameters.length}`);
+  for (const [name, schema] of parameters) {
+    const input = params.locator(`input[name="${name}"]`);
+    check(await input.isVisible(), `no field for ${name}`);
+    const shown = { value: Number(await input.inputValue()), min: Number(await input.getAttribute('min')), max: Number(await input.getAttribute('max')) };
+    const declared = { value: schema.default, min: schema.minimum ?? schema.exclusiveMinimum, max: schema.maximum };
+    check(JSON.stringify(shown) === JSON.stringify(declared), `${name}: the form shows ${JSON.stringify(shown)}, the task declares ${JSON.stringify(declared)}`);
+  }
+  const position = await Promise.all(['forward (x)', 'left (y)', 'up (z)'].map(async (axis) => Number(await page.getByLabel(axis).inputValue())));
+  check(JSON.stringify(position) === JSON.stringify(pointing.parameters.properties.device_position_m.default), `the device is placed at ${position} by default`);
+  log(`step: the form shows pointing's ${parameters.length} job parameters with their declared defaults and bounds`);
+
   // A user of another task is evaluated on its own task: no pointing targets, no device.
   await page.getByLabel('Trained user', { exact: true }).selectOption('shipped:tracking');
   check(!(await page.getByLabel('Task', { exact: true }).isVisible()), 'the pointing targets are offered for the tracking user');
   check(!(await page.getByLabel('Device', { exact: true }).isVisible()), 'a device is offered for the tracking user');
+  check(!(await params.isVisible()), "pointing's task parameters are offered for the tracking user");
   await page.getByLabel('Trained user', { exact: true }).selectOption('shipped:pointing');
   check(await page.getByLabel('Device', { exact: true }).isVisible(), 'the device is not offered again for the pointing user');
   check((await page.getByLabel('Task', { exact: true }).inputValue()) === 'device', "the task is not the device's target sites again");
 
-  // Client-side validation, as the API's: too many episodes, a position out of reach.
+  // Client-side validation, as the API's: too many episodes, a position out of reach, no dwell time.
   await page.getByLabel('Episodes', { exact: true }).fill('1001');
   await page.getByLabel('forward (x)').fill('2.5');
+  await page.getByLabel('Dwell time (s)').fill('0');
   await page.getByRole('button', { name: 'Start the evaluation' }).click();
   await page.getByText('must be from 1 to 1,000').waitFor();
   await page.getByText('each must be from -2 to 2 m').waitFor();
+  await page.getByText('must be more than 0 and at most 10').waitFor();
   check((await page.getByLabel('Episodes', { exact: true }).getAttribute('aria-invalid')) === 'true', 'the bad field is not marked invalid');
   await screenshot(page, '03-new-job-invalid');
 
   await page.getByLabel('Episodes', { exact: true }).fill(String(EPISODES));
-  await page.getByLabel('forward (x)').fill('0.55');
+  await page.getByLabel('forward (x)').fill(String(position[0]));
+  await page.getByLabel('Dwell time (s)').fill(String(pointing.job_parameters.properties.dwell_time_s.default));
   await page.getByLabel('Control rate (Hz)').fill(String(RATE_HZ));
   await screenshot(page, '04-new-job');
   await page.getByRole('button', { name: 'Start the evaluation' }).click();
@@ -212,6 +233,7 @@ async function startEvaluation(page, device) {
   check(job.config.episodes === EPISODES && job.config.rate_hz === RATE_HZ, `submitted ${JSON.stringify(job.config)}`);
   check(job.config.device?.id === device.id && job.config.variant === 'device', `submitted ${JSON.stringify(job.config)}`);
   check(job.config.device.target_sites === null, 'the default target sites were not sent as null');
+  check(Object.keys(job.config.task_params).length === 0, `unchanged task parameters were sent: ${JSON.stringify(job.config.task_params)}`);
   log(`step: evaluation ${jobId} submitted from the form`);
   return jobId;
 }
@@ -405,10 +427,10 @@ async function startAndCancelTraining(page) {
   check(await page.getByLabel('Trained user', { exact: true }).isHidden(), 'the evaluated user is asked for a training');
   await page.getByLabel('Start from').selectOption('shipped:pointing');
   await page.getByLabel('Task', { exact: true }).selectOption('iso');
-  await page.getByLabel('Smallest target radius (m)').fill('0.2');
+  await page.getByLabel('Target radius min (m)').fill('0.2');
   await page.getByRole('button', { name: 'Start the training' }).click();
-  await page.getByText('must not be smaller than the smallest radius').waitFor();
-  await page.getByLabel('Smallest target radius (m)').fill('0.05');
+  await page.getByText('must not be less than the target radius min (0.2)').waitFor();
+  await page.getByLabel('Target radius min (m)').fill('0.05');
   await page.getByLabel('Training budget (total environment steps)').fill('4096');
   await screenshot(page, '10-new-training');
   await page.getByRole('button', { name: 'Start the training' }).click();

@@ -12,53 +12,78 @@ import {
   validateEvaluateTask,
   validateTrainTask,
 } from '../../../frontend/web/js/validate.js';
+import { limits, pointing, tracking } from './api-answers.mjs';
 
 const DEVICE_ID = '0b7a9c3e-58f4-4a44-9a8e-3f1d2c4b5a69';
+const ON_POINTING = { taskInfo: pointing, limits };
 
 describe('validateEvaluateTask', () => {
   test('accepts the API defaults with a shipped user', () => {
-    assert.deepEqual(validateEvaluateTask({ user: 'shipped:pointing', episodes: 100, rate_hz: 100, seed: 0, variant: 'random' }), {});
+    assert.deepEqual(validateEvaluateTask({ user: 'shipped:pointing', episodes: 100, rate_hz: 100, seed: 0, variant: 'random' }, ON_POINTING), {});
   });
 
   test('names every field that is out of bounds', () => {
-    const errors = validateEvaluateTask({ user: 'pointing', episodes: 1001, rate_hz: 19.5, seed: -1, variant: 'grid' });
+    const errors = validateEvaluateTask({ user: 'pointing', episodes: 1001, rate_hz: 19.5, seed: -1, variant: 'grid' }, ON_POINTING);
     assert.deepEqual(Object.keys(errors).sort(), ['episodes', 'rate_hz', 'seed', 'user', 'variant']);
     assert.equal(errors.episodes, 'must be from 1 to 1,000');
+    assert.equal(errors.variant, 'must be one of random, iso, device');
   });
 
   test('needs a device for device targets', () => {
-    assert.ok(validateEvaluateTask({ user: 'shipped:pointing', variant: 'device' }).variant);
-    assert.deepEqual(validateEvaluateTask({ user: 'shipped:pointing', variant: 'device', device: { id: DEVICE_ID } }), {});
+    assert.ok(validateEvaluateTask({ user: 'shipped:pointing', variant: 'device' }, ON_POINTING).variant);
+    assert.deepEqual(validateEvaluateTask({ user: 'shipped:pointing', variant: 'device', device: { id: DEVICE_ID } }, ON_POINTING), {});
   });
 
   test("checks the target sites against the device's sites when they are the targets", () => {
     const device = { id: DEVICE_ID, position_m: [0.55, -0.1, 0], euler_deg: [0, 0, 90], target_sites: ['target_b'] };
     const task = { user: 'shipped:pointing', variant: 'device', device };
-    assert.match(validateEvaluateTask(task, { deviceSites: ['target_a'] }).target_sites, /no site target_b/);
-    assert.deepEqual(validateEvaluateTask({ ...task, variant: 'iso' }, { deviceSites: ['target_a'] }), {});
+    assert.match(validateEvaluateTask(task, { ...ON_POINTING, deviceSites: ['target_a'] }).target_sites, /no site target_b/);
+    assert.deepEqual(validateEvaluateTask({ ...task, variant: 'iso' }, { ...ON_POINTING, deviceSites: ['target_a'] }), {});
+  });
+
+  test("checks task_params against the task's job parameters, ranges merged with the trained user's", () => {
+    const check = (params, trainedParams = {}) => validateEvaluateTask({ user: 'shipped:pointing', task_params: params }, { ...ON_POINTING, trainedParams });
+    assert.deepEqual(check({ dwell_time_s: 0.2, targets_per_episode: 3 }), {});
+    assert.deepEqual(check({ dwell_time_s: 0 }), { dwell_time_s: 'must be more than 0 and at most 10' });
+    assert.deepEqual(check({ iso_target_count: 2.5 }), { iso_target_count: 'must be a whole number' });
+    assert.match(check({ plane_depth_m: 0.1 }).plane_depth_m, /^is not a parameter to set here; those are: target_radius_min_m, /);
+    assert.deepEqual(check({ target_radius_max_m: 0.03 }), { target_radius_max_m: 'must not be less than the target radius min (0.05)' });
+    assert.deepEqual(check({ target_radius_max_m: 0.03 }, { target_radius_min_m: 0.02 }), {});
+  });
+
+  test("a user of a task without variants, devices or parameters is evaluated on its own task", () => {
+    const task = { user: 'shipped:tracking', variant: 'iso', device: { id: DEVICE_ID }, task_params: { dwell_time_s: 1 } };
+    const errors = validateEvaluateTask(task, { taskInfo: tracking, limits });
+    assert.deepEqual(Object.keys(errors).sort(), ['device', 'task_params', 'variant']);
+    assert.deepEqual(validateEvaluateTask({ user: 'shipped:tracking' }, { taskInfo: tracking, limits }), {});
   });
 });
 
 describe('validateDevicePlacement', () => {
-  test('bounds the position to 2 m and the angles to 360 degrees per axis', () => {
-    const errors = validateDevicePlacement({ id: DEVICE_ID, position_m: [0, 2.01, 0], euler_deg: [0, 0, -361] });
+  test("bounds the position and the angles as the task's config does", () => {
+    const errors = validateDevicePlacement({ id: DEVICE_ID, position_m: [0, 2.01, 0], euler_deg: [0, 0, -361] }, ON_POINTING);
     assert.equal(errors.position_m, 'each must be from -2 to 2 m');
     assert.equal(errors.euler_deg, 'each must be from -360 to 360 °');
   });
 
   test('needs a target* site unless sites are listed', () => {
     const placement = { id: DEVICE_ID, target_sites: null };
-    assert.ok(validateDevicePlacement(placement, { sites: ['button'] }).target_sites);
-    assert.deepEqual(validateDevicePlacement(placement, { sites: ['target'] }), {});
-    assert.ok(validateDevicePlacement({ id: DEVICE_ID, target_sites: [] }).target_sites);
+    assert.ok(validateDevicePlacement(placement, { ...ON_POINTING, sites: ['button'] }).target_sites);
+    assert.deepEqual(validateDevicePlacement(placement, { ...ON_POINTING, sites: ['target'] }), {});
+    assert.ok(validateDevicePlacement({ id: DEVICE_ID, target_sites: [] }, ON_POINTING).target_sites);
   });
 });
 
 describe('validateTrainTask', () => {
-  test("follows PointingConfig's rules", () => {
+  test("follows the task's config", () => {
     const params = { targets_per_episode: 0, target_radius_min_m: 0.2, target_radius_max_m: 0.1, dwell_time_s: 0, trial_timeout_s: 4 };
-    const errors = validateTrainTask({ task: 'pointing', task_params: params, training: { total_steps: 1.5 } });
+    const errors = validateTrainTask({ task: 'pointing', task_params: params, training: { total_steps: 1.5 } }, { taskInfo: pointing });
     assert.deepEqual(Object.keys(errors).sort(), ['dwell_time_s', 'target_radius_max_m', 'targets_per_episode', 'total_steps']);
+  });
+
+  test('takes no device targets, which need a device', () => {
+    const errors = validateTrainTask({ task: 'pointing', task_params: { variant: 'device' } }, { taskInfo: pointing });
+    assert.deepEqual(errors, { variant: 'must be one of random, iso' });
   });
 });
 

@@ -1,42 +1,43 @@
 // New job: evaluate a trained user (optionally on a device) or train one; checked here as the API checks it.
+// The task parameters, target layouts and device placement come from the tasks' declarations (GET /api/v1/tasks),
+// the evaluation's own bounds and defaults from the API's OpenAPI document.
 
 import { api } from '../api.js';
 import { field, h, replace, uniqueId } from '../dom.js';
 import { shortId } from '../format.js';
-import { navigate, notice } from '../ui.js';
 import {
-  DEFAULT_PLACEMENT,
-  EVALUATE_LIMITS,
-  PLACEMENT_LIMITS,
+  DEVICE_VARIANT,
   TARGET_SITE_PREFIX,
-  validateEvaluateTask,
-  validateTrainTask,
-} from '../validate.js';
+  boundsOf,
+  defaultPlacement,
+  findTask,
+  parameterFields,
+  placementSchema,
+  propertiesOf,
+  requestLimits,
+  trainingVariants,
+} from '../schema.js';
+import { navigate, notice } from '../ui.js';
+import { validateEvaluateTask, validateTrainTask } from '../validate.js';
 
-/** The tasks the form offers, as task kinds: their target layout for an evaluation and for a training. */
-const TASKS = [
-  { kind: 'pointing', label: 'Pointing at random targets (the paper’s plane)', variant: 'random' },
-  { kind: 'pointing_iso', label: 'Pointing, ISO 9241-9 circle of targets', variant: 'iso' },
-];
-const DEVICE_TARGETS = { kind: 'device', label: 'Pointing at the device’s target sites', variant: 'device' };
+/** A run config's task when it names none (as sim's RunConfig), and the task the form trains users for. */
+const DEFAULT_TASK = 'pointing';
+/** The task a trained user was trained for. */
+const taskOf = (user) => user?.config?.task ?? DEFAULT_TASK;
 
-/** The task a trained user was trained for (its run config's; pointing when unset, as the API's default). */
-const taskOf = (user) => user?.config?.task ?? 'pointing';
-
-/** Defaults of the form: the API's for an evaluation, PointingConfig's for a training. */
-const EVALUATE_DEFAULTS = { episodes: 100, rate_hz: 100, seed: 0 };
-const TASK_PARAMS = [
-  ['targets_per_episode', 'Targets per episode', 14, { step: 1, min: 1 }],
-  ['target_radius_min_m', 'Smallest target radius (m)', 0.05, { step: 0.005, min: 0.005 }],
-  ['target_radius_max_m', 'Largest target radius (m)', 0.15, { step: 0.005, min: 0.005 }],
-  ['dwell_time_s', 'Dwell time to hit (s)', 0.5, { step: 0.05, min: 0.05 }],
-  ['trial_timeout_s', 'Trial timeout (s)', 4.0, { step: 0.5, min: 0.5 }],
-];
 const DEFAULT_TOTAL_STEPS = 1_000_000;
 
 function numberInput(value, attributes = {}) {
-  return h('input', { type: 'number', inputmode: 'decimal', value: String(value), ...attributes });
+  return h('input', { type: 'number', inputmode: 'decimal', value: String(value ?? ''), ...attributes });
 }
+
+/** A number input for a property of the API's schemas: its default, its bounds and a step of 1 or `step`. */
+function schemaInput(schema, name, step) {
+  return numberInput(schema.default, { name, step: schema.type === 'integer' ? 1 : step, ...boundsOf(schema) });
+}
+
+/** A target layout's hint: the variant's description without its reStructuredText quotes. */
+const plainText = (text) => (text ?? '').replaceAll('``', '');
 
 /** Three number inputs (x, y, z) in one fieldset, with one error slot for the group. */
 function vectorField(legend, values, axisLabels, { hint, step, min, max }) {
@@ -75,18 +76,20 @@ export async function renderNewJob(root, { query, signal }) {
   root.append(loading);
   let users;
   let devices;
+  let tasks;
+  let openapi;
   try {
-    [users, devices] = await Promise.all([api.trainedUsers(), api.devices()]);
+    [users, devices, tasks, openapi] = await Promise.all([api.trainedUsers(), api.devices(), api.tasks(), api.openapi()]);
   } catch (error) {
     replace(loading, h('span', { class: 'error', role: 'alert' }, `The form could not be loaded: ${error.message}`));
     return;
   }
   if (signal.aborted) return;
   loading.remove();
-  root.append(buildForm({ users, devices, query }));
+  root.append(buildForm({ users, devices, tasks: tasks.tasks, limits: requestLimits(openapi), query }));
 }
 
-function buildForm({ users, devices, query }) {
+function buildForm({ users, devices, tasks, limits, query }) {
   const fields = {};
   const formError = h('div', { class: 'error', role: 'alert', hidden: true, dataset: { testid: 'form-error' } });
 
@@ -99,9 +102,13 @@ function buildForm({ users, devices, query }) {
     kindRadios.map((radio) => h('div', { class: 'choice' }, radio, h('label', { for: radio.id }, kindLabels[radio.value]))));
   const kind = () => kindRadios.find((radio) => radio.checked).value;
 
-  // Task kind and targets.
+  // The task's target layout (its variant).
   const taskSelect = h('select', { name: 'task' });
-  fields.variant = field('Task', taskSelect, { name: 'variant' });
+  const trainedTask = findTask(tasks, DEFAULT_TASK);
+  fields.variant = field('Task', taskSelect, {
+    name: 'variant',
+    hint: plainText(propertiesOf(trainedTask.parameters).variant?.description),
+  });
 
   // Trained user (evaluation) or starting point (training).
   const userSelect = h('select', { name: 'user' });
@@ -109,10 +116,10 @@ function buildForm({ users, devices, query }) {
     name: 'user',
     hint: 'A user shipped with simuser, or one of your succeeded training jobs.',
   });
-  // The form trains pointing users, so only a pointing user can start one.
+  // Only a user of the task the form trains can start a training.
   const startSelect = h('select', { name: 'init_from' },
     h('option', { value: '' }, 'Nothing: random initial weights'),
-    users.filter((user) => user.source === 'shipped' && taskOf(user) === 'pointing')
+    users.filter((user) => user.source === 'shipped' && taskOf(user) === trainedTask.name)
       .map((user) => h('option', { value: user.id }, `Shipped user ${user.name}`)));
   fields.init_from = field('Start from', startSelect, {
     name: 'init_from',
@@ -120,10 +127,12 @@ function buildForm({ users, devices, query }) {
   });
   for (const user of users) {
     const label = user.source === 'shipped' ? `Shipped: ${user.name}` : `Training ${shortId(user.id)} (${(user.config?.training?.total_steps ?? 0).toLocaleString('en')} steps)`;
-    userSelect.append(h('option', { value: user.id }, taskOf(user) === 'pointing' ? label : `${label} — ${taskOf(user).replace('_', ' ')} task`));
+    const title = findTask(tasks, taskOf(user))?.title ?? taskOf(user);
+    userSelect.append(h('option', { value: user.id }, taskOf(user) === DEFAULT_TASK ? label : `${label} — ${title} task`));
   }
-  /** Targets, devices and task parameters are pointing's; a user of another task is evaluated on its own. */
-  const pointingUser = () => taskOf(users.find((user) => user.id === userSelect.value)) === 'pointing';
+  const chosenUser = () => users.find((user) => user.id === userSelect.value);
+  /** The evaluated user's task: what its targets, device and task parameters may be (none for some tasks). */
+  const evaluatedTask = () => findTask(tasks, taskOf(chosenUser())) ?? trainedTask;
   const preselected = query.get('user');
   if (preselected && users.some((user) => user.id === preselected)) userSelect.value = preselected;
 
@@ -134,12 +143,15 @@ function buildForm({ users, devices, query }) {
   fields.device = field('Device', deviceSelect, { name: 'device' });
   const wantedDevice = query.get('device');
   if (wantedDevice && devices.some((device) => device.id === wantedDevice)) deviceSelect.value = wantedDevice;
-  fields.position_m = vectorField('Position of the device’s origin (m)', DEFAULT_PLACEMENT.position_m, ['forward (x)', 'left (y)', 'up (z)'], {
-    hint: 'Relative to the user’s right shoulder; the default is the centre of the paper’s target plane, 55 cm ahead and 10 cm to the right.',
-    step: 0.01, ...PLACEMENT_LIMITS.position_m,
+  // Placed as the task that takes devices declares it: its defaults, bounds and description.
+  const deviceTask = tasks.find((task) => task.takes_devices) ?? trainedTask;
+  const placement0 = defaultPlacement(deviceTask);
+  const placementHint = (name) => `${plainText(placementSchema(deviceTask, name).description)} Default: ${placement0[name].join(', ')}.`;
+  fields.position_m = vectorField('Position of the device’s origin (m)', placement0.position_m, ['forward (x)', 'left (y)', 'up (z)'], {
+    hint: placementHint('position_m'), step: 0.01, ...boundsOf(placementSchema(deviceTask, 'position_m').items),
   });
-  fields.euler_deg = vectorField('Orientation (MJCF euler angles, degrees)', DEFAULT_PLACEMENT.euler_deg, ['about x', 'about y', 'about z'], {
-    step: 1, ...PLACEMENT_LIMITS.euler_deg,
+  fields.euler_deg = vectorField('Orientation (MJCF euler angles, degrees)', placement0.euler_deg, ['about x', 'about y', 'about z'], {
+    hint: placementHint('euler_deg'), step: 1, ...boundsOf(placementSchema(deviceTask, 'euler_deg').items),
   });
   const sitesBox = h('div', { class: 'sites' });
   const sitesError = h('p', { class: 'field-error', hidden: true });
@@ -157,20 +169,44 @@ function buildForm({ users, devices, query }) {
   const selectedDevice = () => devices.find((device) => device.id === deviceSelect.value) ?? null;
   const siteBoxes = () => [...sitesBox.querySelectorAll('input[type=checkbox]')];
 
-  // Evaluation settings.
-  const episodes = numberInput(EVALUATE_DEFAULTS.episodes, { step: 1, ...EVALUATE_LIMITS.episodes, name: 'episodes' });
-  fields.episodes = field('Episodes', episodes, { name: 'episodes', hint: 'Deterministic episodes; each has the task’s targets one after another (14 on the paper’s plane).' });
-  const rate = numberInput(EVALUATE_DEFAULTS.rate_hz, { step: 10, ...EVALUATE_LIMITS.rate_hz, name: 'rate_hz' });
+  // Evaluation settings, with the API's defaults and bounds.
+  const episodes = schemaInput(limits.episodes, 'episodes', 1);
+  fields.episodes = field('Episodes', episodes, { name: 'episodes', hint: 'Deterministic episodes; each has the task’s targets one after another.' });
+  const rate = schemaInput(limits.rate_hz, 'rate_hz', 10);
   fields.rate_hz = field('Control rate (Hz)', rate, { name: 'rate_hz', hint: 'How often the policy acts; the paper evaluates at 100 Hz.' });
-  const seed = numberInput(EVALUATE_DEFAULTS.seed, { step: 1, ...EVALUATE_LIMITS.seed, name: 'seed' });
+  const seed = schemaInput(limits.seed, 'seed', 1);
   fields.seed = field('Seed', seed, { name: 'seed' });
 
-  // Training settings.
-  const paramInputs = {};
-  for (const [name, label, value, attributes] of TASK_PARAMS) {
-    paramInputs[name] = numberInput(value, { ...attributes, name });
-    fields[name] = field(label, paramInputs[name], { name });
-  }
+  // Task parameters: those a job of the task may set, from its declaration. An evaluation starts from the trained
+  // user's values and sends the ones changed; a training sends them all.
+  const paramsGrid = h('div', { class: 'grid' });
+  const paramsSet = h('fieldset', { dataset: { testid: 'task-params' } }, h('legend', {}, 'Task parameters'), paramsGrid);
+  let paramInputs = {};
+  let paramsShown = null;
+  const renderParams = (taskInfo, values) => {
+    for (const name of Object.keys(paramInputs)) delete fields[name];
+    paramInputs = {};
+    replace(paramsGrid, parameterFields(taskInfo.job_parameters).map((spec) => {
+      const initial = values?.[spec.name] ?? spec.value;
+      const input = numberInput(initial, { name: spec.name, min: spec.min, max: spec.max, step: spec.step });
+      paramInputs[spec.name] = { input, initial };
+      fields[spec.name] = field(spec.label, input, { name: spec.name, hint: spec.hint });
+      return fields[spec.name];
+    }));
+    paramsSet.hidden = !Object.keys(paramInputs).length;
+  };
+  const startConfig = () => users.find((user) => user.id === startSelect.value)?.config;
+  /** The parameters shown, for whom: rendered again only when that changes, so that edits survive other changes. */
+  const syncParams = () => {
+    const evaluating = kind() === 'evaluate';
+    const shown = evaluating ? `evaluate:${userSelect.value}` : `train:${startSelect.value}`;
+    if (shown === paramsShown) return;
+    paramsShown = shown;
+    const config = evaluating ? chosenUser()?.config : startConfig();
+    renderParams(evaluating ? evaluatedTask() : trainedTask, config?.task_params);
+  };
+  const paramValues = () => Object.fromEntries(Object.entries(paramInputs).map(([name, { input }]) => [name, input.valueAsNumber]));
+
   const totalSteps = numberInput(DEFAULT_TOTAL_STEPS, { step: 1000, min: 1, name: 'total_steps' });
   fields.total_steps = field('Training budget (total environment steps)', totalSteps, {
     name: 'total_steps',
@@ -181,16 +217,23 @@ function buildForm({ users, devices, query }) {
   const evaluateSection = h('div', {},
     deviceSet,
     h('fieldset', {}, h('legend', {}, 'Evaluation'), h('div', { class: 'grid' }, fields.episodes, fields.rate_hz, fields.seed)));
-  const trainSection = h('div', {},
-    h('fieldset', {}, h('legend', {}, 'Task parameters'), h('div', { class: 'grid' }, TASK_PARAMS.map(([name]) => fields[name]))),
-    h('fieldset', {}, h('legend', {}, 'Budget'), fields.total_steps));
+  const trainSection = h('div', {}, h('fieldset', {}, h('legend', {}, 'Budget'), fields.total_steps));
   const submit = h('button', { type: 'submit', class: 'primary' }, 'Start');
 
+  let chosenVariant = null;
+  taskSelect.addEventListener('change', () => {
+    chosenVariant = taskSelect.value;
+  });
   const syncTasks = () => {
-    const options = [...TASKS, ...(kind() === 'evaluate' && selectedDevice() ? [DEVICE_TARGETS] : [])];
-    const previous = taskSelect.value;
-    replace(taskSelect, options.map((task) => h('option', { value: task.variant }, `${task.label} (${task.kind})`)));
-    taskSelect.value = options.some((task) => task.variant === previous) ? previous : options[0].variant;
+    const taskInfo = kind() === 'evaluate' ? evaluatedTask() : trainedTask;
+    const withDevice = kind() === 'evaluate' && selectedDevice();
+    const variants = kind() === 'evaluate'
+      ? taskInfo.variants.filter((variant) => variant !== DEVICE_VARIANT || withDevice)
+      : trainingVariants(taskInfo);
+    // The layout chosen last, if this task has it: it outlives a user whose task has none.
+    chosenVariant = [taskSelect.value, chosenVariant].find((variant) => variants.includes(variant)) ?? chosenVariant;
+    replace(taskSelect, variants.map((variant) => h('option', { value: variant }, `${taskInfo.title}: ${variant} targets`)));
+    taskSelect.value = variants.includes(chosenVariant) ? chosenVariant : (variants[0] ?? '');
   };
   const syncDevice = () => {
     const device = selectedDevice();
@@ -201,9 +244,12 @@ function buildForm({ users, devices, query }) {
           return h('div', { class: 'choice' }, box, h('label', { for: box.id }, site));
         })
       : h('p', { class: 'muted' }, 'This device has no named sites.'));
-    const hadDevice = taskSelect.value === 'device';
+    const hadDevice = taskSelect.value === DEVICE_VARIANT;
     syncTasks();
-    if (device && !hadDevice) taskSelect.value = 'device';
+    if (device && !hadDevice && evaluatedTask().variants.includes(DEVICE_VARIANT)) {
+      taskSelect.value = DEVICE_VARIANT;
+      chosenVariant = DEVICE_VARIANT;
+    }
   };
   const syncKind = () => {
     const evaluating = kind() === 'evaluate';
@@ -211,13 +257,15 @@ function buildForm({ users, devices, query }) {
     trainSection.hidden = evaluating;
     fields.user.hidden = !evaluating;
     fields.init_from.hidden = evaluating;
-    fields.variant.hidden = evaluating && !pointingUser();
-    deviceSet.hidden = evaluating && !pointingUser();
+    fields.variant.hidden = evaluating && !evaluatedTask().variants.length;
+    deviceSet.hidden = evaluating && !evaluatedTask().takes_devices;
     submit.textContent = evaluating ? 'Start the evaluation' : 'Start the training';
     syncTasks();
+    syncParams();
   };
   for (const radio of kindRadios) radio.addEventListener('change', syncKind);
   userSelect.addEventListener('change', syncKind);
+  startSelect.addEventListener('change', syncParams);
   deviceSelect.addEventListener('change', syncDevice);
   syncDevice();
   syncKind();
@@ -227,9 +275,12 @@ function buildForm({ users, devices, query }) {
   const build = () => {
     if (kind() === 'evaluate') {
       const task = { user: userSelect.value, episodes: episodes.valueAsNumber, rate_hz: rate.valueAsNumber, seed: seed.valueAsNumber };
-      if (!pointingUser()) return { kind: 'evaluate', task };
-      task.variant = taskSelect.value;
-      const device = selectedDevice();
+      const taskInfo = evaluatedTask();
+      if (taskInfo.variants.length) task.variant = taskSelect.value;
+      // Only what differs from the trained user's: the rest keep theirs.
+      const changed = Object.entries(paramValues()).filter(([name, value]) => value !== paramInputs[name].initial);
+      if (changed.length) task.task_params = Object.fromEntries(changed);
+      const device = taskInfo.takes_devices ? selectedDevice() : null;
       if (device) {
         const ticked = siteBoxes().filter((box) => box.checked).map((box) => box.value);
         const byDefault = device.summary.sites.filter((site) => site.startsWith(TARGET_SITE_PREFIX));
@@ -239,17 +290,16 @@ function buildForm({ users, devices, query }) {
           position_m: fields.position_m.values(),
           euler_deg: fields.euler_deg.values(),
           // null: the API's default (every target* site); the sites matter only when they are the targets.
-          target_sites: isDefault || task.variant !== 'device' ? null : ticked,
+          target_sites: isDefault || task.variant !== DEVICE_VARIANT ? null : ticked,
         };
       }
       return { kind: 'evaluate', task };
     }
-    const base = users.find((user) => user.id === startSelect.value)?.config;
-    const params = Object.fromEntries(TASK_PARAMS.map(([name]) => [name, paramInputs[name].valueAsNumber]));
+    const base = startConfig();
     const task = {
       ...(base ?? {}),
-      task: 'pointing',
-      task_params: { ...(base?.task_params ?? {}), ...params, variant: taskSelect.value },
+      task: trainedTask.name,
+      task_params: { ...(base?.task_params ?? {}), ...paramValues(), variant: taskSelect.value },
       training: { ...(base?.training ?? {}), total_steps: totalSteps.valueAsNumber },
     };
     if (base) {
@@ -272,15 +322,20 @@ function buildForm({ users, devices, query }) {
   };
 
   const form = h('form', { class: 'card job-form', novalidate: true },
-    kindSet, fields.variant, fields.user, fields.init_from, evaluateSection, trainSection, formError,
+    kindSet, fields.variant, fields.user, fields.init_from, evaluateSection, paramsSet, trainSection, formError,
     h('div', { class: 'actions' }, submit));
   form.addEventListener('submit', async (event) => {
     event.preventDefault();
     formError.hidden = true;
     const body = build();
     const errors = body.kind === 'evaluate'
-      ? validateEvaluateTask(body.task, { deviceSites: selectedDevice()?.summary.sites ?? null })
-      : validateTrainTask(body.task);
+      ? validateEvaluateTask(body.task, {
+          taskInfo: evaluatedTask(),
+          limits,
+          trainedParams: chosenUser()?.config?.task_params ?? {},
+          deviceSites: selectedDevice()?.summary.sites ?? null,
+        })
+      : validateTrainTask(body.task, { taskInfo: trainedTask });
     const { first, unplaced } = showErrors(errors);
     if (first || unplaced.length) {
       if (unplaced.length) showFormError(formError, unplaced.map(([name, message]) => `${name}: ${message}`).join('; '));
