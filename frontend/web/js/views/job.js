@@ -5,7 +5,7 @@ import { api } from '../api.js';
 import { h, keepFocus, replace } from '../dom.js';
 import { dateTime, shortId } from '../format.js';
 import { describeJob, isActive } from '../progress.js';
-import { PLOTS, figuresList, plotFigure } from '../results.js';
+import { PLOTS, figuresList, plotFigure, simulationWarning } from '../results.js';
 import { actionButton, notice, poll } from '../ui.js';
 import { metricsLine, progressBlock, statusBadge } from '../widgets.js';
 import { trialsTable } from './trials.js';
