@@ -43,6 +43,7 @@ from sim.config import ConfigError, RunConfig, dump_config
 from sim.env import SimUserEnv
 from sim.files import write_atomic
 from sim.perception import TargetPerception
+from sim.tasks import task_entry
 from sim.vec_env import BatchVecEnv
 
 CHECKPOINTS = "checkpoints"
@@ -201,6 +202,7 @@ class TrainingCallback(BaseCallback):
         self.hooks = hooks
         self.stop = stop
         self.curriculum = Curriculum(config.curriculum)
+        self.trial_events = task_entry(config.task).trial_events
         self.stopped = False
         self._hits: np.ndarray | None = None
         self._targets: np.ndarray | None = None
@@ -231,9 +233,8 @@ class TrainingCallback(BaseCallback):
     def _on_step(self) -> bool:
         assert self._hits is not None and self._targets is not None
         for index, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
-            self._hits[index] += bool(info.get("hit"))
-            # A trial ends with a hit, a timeout or (choice reaction) a press of the wrong button.
-            self._targets[index] += bool(info.get("hit") or info.get("timeout") or info.get("wrong_press"))
+            self._hits[index] += self.trial_events.succeeded(info)
+            self._targets[index] += self.trial_events.ended(info)
             if done:
                 if "episode" in info:
                     self._returns.append(float(info["episode"]["r"]))

@@ -1,15 +1,86 @@
-"""What every task provides to the environment."""
+"""What a task is: its declaration (:class:`TaskEntry`, one per task folder) and what it provides to the
+environment (:class:`Task`, :class:`TaskStep`)."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from sim.perception import VisionConfig
 from sim.physics import SimState
+from sim.registration import env_id
+from sim.schema import config_schema
+
+
+@dataclass(frozen=True)
+class TrialEvents:
+    """Which events of a step's ``info`` end a trial, and which of those count as a success; training's
+    success rate is the successes over the trials of each episode. A task without trials declares none."""
+
+    success: tuple[str, ...] = ()
+    """Events that end a trial successfully (a hit)."""
+    failure: tuple[str, ...] = ()
+    """Events that end a trial unsuccessfully (a timeout, a wrong press)."""
+
+    def succeeded(self, info: Mapping[str, Any]) -> bool:
+        return any(info.get(event) for event in self.success)
+
+    def ended(self, info: Mapping[str, Any]) -> bool:
+        return self.succeeded(info) or any(info.get(event) for event in self.failure)
+
+
+@dataclass(frozen=True)
+class TaskEntry:
+    """A task's declaration: ``TASK = TaskEntry(...)`` in the ``__init__`` of its folder, ``sim/tasks/<name>/``.
+
+    The registry (:mod:`sim.tasks`) finds it there and fills in ``name`` and ``package``; everything else
+    about the task (its Gymnasium id, its description for the platform, training's success counting) is
+    derived from it.
+    """
+
+    config_class: type
+    """The task's frozen config dataclass; its fields are the task's parameters."""
+    task_class: type
+    """Built as ``task_class(config, landmarks)``; see :class:`Task`."""
+    default_vision: VisionConfig | None
+    """Vision the paper gives this task; ``None`` for none."""
+    default_tactile: bool
+    trial_events: TrialEvents = TrialEvents()
+    title: str = ""
+    """The task's name for people."""
+    job_parameters: tuple[str, ...] = ()
+    """Fields of ``config_class`` an evaluation job may set instead of the trained user's values."""
+    takes_devices: bool = False
+    """Whether an evaluation may place a designer's device in the scene (its ``target*`` sites as targets)."""
+    name: str = ""
+    """The folder's name, set by the registry."""
+    package: str = ""
+    """The folder as a package (``sim.tasks.pointing``), set by the registry."""
+
+    @property
+    def env_id(self) -> str:
+        return env_id(self.name)
+
+    def describe(self) -> dict[str, Any]:
+        """What the platform shows of the task (``python -m sim.tasks``): its parameters as JSON Schema, those
+        a job may set, and its variants."""
+        parameters = config_schema(self.config_class)
+        variants = parameters["properties"].get("variant", {}).get("enum", [])
+        return {
+            "name": self.name,
+            "title": self.title or self.name.replace("_", " ").capitalize(),
+            "env_id": self.env_id,
+            "description": parameters["description"],
+            "parameters": parameters,
+            "job_parameters": config_schema(self.config_class, self.job_parameters),
+            "variants": variants,
+            "takes_devices": self.takes_devices,
+        }
 
 
 @dataclass

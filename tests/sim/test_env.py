@@ -154,10 +154,16 @@ def test_every_task_is_registered_and_import_sim_stays_light():
     import subprocess
     import sys
 
-    from sim.registration import ENV_IDS
+    import gymnasium
+
+    from sim.registration import env_id
     from sim.tasks import TASKS
 
-    assert set(ENV_IDS) == set(TASKS)
+    assert set(TASKS) == {"pointing", "tracking", "remote_driving", "choice_reaction"}
+    assert [env_id(name) for name in sorted(TASKS)] == [
+        "sim/ChoiceReaction-v0", "sim/Pointing-v0", "sim/RemoteDriving-v0", "sim/Tracking-v0",
+    ]  # fmt: skip
+    assert all(TASKS[name].env_id in gymnasium.registry for name in TASKS)
     code = "import sys, sim; print('mujoco' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
 

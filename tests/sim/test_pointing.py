@@ -5,7 +5,7 @@ import pytest
 
 from sim.body import landmarks
 from sim.env import SimUserEnv
-from sim.tasks.pointing import PointingConfig, PointingTask, iso_order, shaped_reward
+from sim.tasks.pointing.task import PointingConfig, PointingTask, iso_order, shaped_reward
 
 DT = 0.05
 

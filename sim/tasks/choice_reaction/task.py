@@ -31,7 +31,7 @@ from sim.body import BodyLandmarks
 from sim.bounds import bounded, check_bounds
 from sim.physics import SimState
 from sim.tasks.base import TaskStep
-from sim.tasks.pointing import shaped_reward
+from sim.tasks.pointing.task import shaped_reward
 
 BUTTON_COLOURS = {
     "red": (0.9, 0.1, 0.1, 1.0),
