@@ -97,8 +97,8 @@ def _curve(args: argparse.Namespace) -> None:
 
     for point in learning_curve(Path(args.run_dir), episodes=args.episodes, rate_hz=args.rate_hz):
         wall = "?" if point.wall_time_s is None else _format_duration(point.wall_time_s)
-        print(f"step {point.step:>10,}  wall {wall:>8}  success {point.success_rate:6.1%}  "
-              f"trial {point.mean_trial_time_s:.3f} s", flush=True)  # fmt: skip
+        trial = "" if point.mean_trial_time_s is None else f"  trial {point.mean_trial_time_s:.3f} s"
+        print(f"step {point.step:>10,}  wall {wall:>8}  success {point.success_rate:6.1%}{trial}", flush=True)
 
 
 def _bench(args: argparse.Namespace) -> None:

@@ -1,27 +1,22 @@
-"""Evaluating a trained simulated user: deterministic episodes, per-trial table, trajectories,
-summary and plots (paper §4.2).
+"""Evaluating a trained simulated user: deterministic episodes of its task, and the files they give.
 
-``evaluate(user, out_dir)`` writes:
+One pipeline for every task. ``evaluate(user, out_dir)`` loads the user, builds its environment, runs the
+evaluation its task declares (``sim/tasks/<task>/evaluation.py``: the task's episode loop, trial rows, summary
+figures and plots) and writes into ``out_dir`` (the names are :mod:`sim.results`'s):
 
-- ``trials.csv``: one row per trial (the time between two target appearances): ``episode, trial,
-  start_x/y/z`` (fingertip when the target appeared), ``target_x/y/z``, ``distance_m`` (start to
-  target centre), ``width_m`` (target diameter), ``movement_time_s`` (appearance until the
-  fingertip entered the target for the dwell that hit it; the timeout for a miss),
-  ``trial_time_s`` (appearance until hit or timeout), ``hit`` (0/1), ``end_x/y/z`` (fingertip
-  when the trial ended) and ``effort`` (summed neural effort);
-- ``trajectories.npz``: per control step ``episode, trial, time_s, qpos`` (the whole model's, for
-  replay), ``joint_angles_rad`` (the 5 DoF), ``fingertip_m``, ``fingertip_velocity_m_per_s``,
-  ``activation`` (26 muscles), ``target_m``, ``target_radius_m``, plus ``joint_names`` and
+- ``trials.csv``: one row per trial, with the task's columns;
+- ``trajectories.npz``: per control step ``episode, trial, time_s, qpos`` (the whole model's, for replay),
+  ``joint_angles_rad`` (the 5 DoF), ``fingertip_m``, ``fingertip_velocity_m_per_s``, ``activation`` (26
+  muscles), ``target_m``, ``target_radius_m``, plus the task's own keys, and ``joint_names`` and
   ``muscle_names``;
-- ``model.mjb``: the compiled scene the episodes ran in (arm, task objects, device), for replay;
-- ``summary.json``: ``warnings`` first when MuJoCo warned (:mod:`sim.monitor`: episodes affected, each
-  warning kind with its count and the joints it names, and a sentence for the designer), success rate,
-  trial and movement times, Fitts fit (``fitts``: all hit trials,
-  the paper's method; ``fitts_between_targets``: without each episode's first trial, which starts
-  from the resting arm, as ISO sequences do), effective throughput, effort, the minimum-jerk
-  comparison, and the user, config, seed and library versions;
-- ``plots/``: ``fitts``, ``projected_by_width``, ``min_jerk`` and ``movement_time``, each as SVG and PNG;
-- ``report.html`` and ``report.pdf``: the figures, plots, device preview, config and versions (`sim.report`).
+- ``model.mjb``: the compiled scene (arm, task objects, device) as built, before the first episode changed it
+  (tasks resize targets at reset), for replay: the same scene gives the same bytes;
+- ``summary.json``: ``warnings`` first when MuJoCo warned (:mod:`sim.monitor`: episodes affected, each warning
+  kind with its count and the joints it names, and a sentence for the designer), the user, task, episodes,
+  rate, variant (for a task with variants), seed and the task parameters the episodes ran with (a device by its
+  file name), the task's figures (always ``trials``, ``success_rate`` and ``effort``), then the user's config
+  and the library versions;
+- ``plots/`` with the task's figures, and ``report.html`` / ``report.pdf`` (:mod:`sim.report`).
 
 An episode in which the simulation became unstable ends there; once more than half of the episodes were
 unstable, the evaluation fails with :class:`sim.monitor.UnstableSimulation`. A set ``stop`` flag ends it
@@ -30,295 +25,211 @@ within a step with :class:`sim.monitor.EvaluationStopped`.
 
 from __future__ import annotations
 
+import copy
 import csv
 import dataclasses
+import importlib
 import json
-import pickle
+import tempfile
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, cast
 
 import mujoco
 import numpy as np
 import torch
-from stable_baselines3 import PPO
-from stable_baselines3.common.vec_env import VecNormalize
 
-from sim import analysis, plots
 from sim.body import INDEPENDENT_JOINTS, MUSCLES, joint_name
-from sim.config import ConfigError, RunConfig, load_config, to_mapping
+from sim.config import ConfigError, to_mapping
 from sim.env import SimUserEnv
 from sim.files import write_atomic
 from sim.monitor import EpisodeMonitor
 from sim.report import write_report
+from sim.results import MODEL, PLOTS, SUMMARY, TRAJECTORIES, TRIALS
 from sim.scene import BODY_PREFIX
-from sim.training import CHECKPOINTS, FINAL_NORMALIZATION, FINAL_POLICY, latest_checkpoint, library_versions, make_env
+from sim.tasks import TASKS, TaskEntry, task_entry
+from sim.training import CHECKPOINTS, METRICS, library_versions, make_env
+from sim.user import User, load_user
 
-#: Trained users shipped with the package, by name.
-SHIPPED_USERS = Path(__file__).parent / "users"
-
-TRIAL_COLUMNS = (
-    "episode", "trial", "start_x", "start_y", "start_z", "target_x", "target_y", "target_z", "distance_m",
-    "width_m", "movement_time_s", "trial_time_s", "hit", "end_x", "end_y", "end_z", "effort",
+#: Per-step keys of every task's ``trajectories.npz``.
+STEP_KEYS = (
+    "episode", "trial", "time_s", "qpos", "joint_angles_rad", "fingertip_m", "fingertip_velocity_m_per_s",
+    "activation", "target_m", "target_radius_m",
 )  # fmt: skip
-
-
-@dataclass(frozen=True)
-class User:
-    """A trained policy with the config it was trained with."""
-
-    name: str
-    config: RunConfig
-    policy: PPO
-    normalization: VecNormalize | None
-
-
-def shipped_users() -> list[str]:
-    return (
-        sorted(p.name for p in SHIPPED_USERS.iterdir() if (p / FINAL_POLICY).exists()) if SHIPPED_USERS.exists() else []
-    )
-
-
-def load_user(user: str | Path, step: int | None = None) -> User:
-    """A run folder (its final policy, else its last checkpoint; or the checkpoint at ``step``) or
-    the name of a shipped user."""
-    folder = Path(user)
-    if not folder.is_dir():
-        if (SHIPPED_USERS / str(user)).is_dir():
-            folder = SHIPPED_USERS / str(user)
-        else:
-            raise ConfigError(
-                f"no run folder or shipped user {str(user)!r}; shipped users: {', '.join(shipped_users())}"
-            )
-    config = load_config(folder / "config.toml")
-    policy_path, normalization_path = folder / FINAL_POLICY, folder / FINAL_NORMALIZATION
-    if step is not None:
-        policy_path = folder / CHECKPOINTS / f"step_{step}.zip"
-        normalization_path = folder / CHECKPOINTS / f"vecnormalize_{step}.pkl"
-        if not policy_path.exists():
-            raise ConfigError(f"{folder.name} has no checkpoint at step {step}")
-    elif not policy_path.exists():
-        checkpoint = latest_checkpoint(folder)
-        if checkpoint is None:
-            raise ConfigError(f"{folder} holds neither {FINAL_POLICY} nor a checkpoint in {CHECKPOINTS}/")
-        step, policy_path = checkpoint
-        normalization_path = policy_path.with_name(f"vecnormalize_{step}.pkl")
-    normalization = None
-    if normalization_path.exists():
-        with open(normalization_path, "rb") as file:
-            normalization = pickle.load(file)
-        normalization.training = False
-    return User(folder.name, config, PPO.load(policy_path, device="cpu"), normalization)
-
-
-@dataclass
-class _Trial:
-    episode: int
-    index: int
-    start: np.ndarray
-    target: np.ndarray
-    radius_m: float
-    started_s: float
-    effort: float = 0.0
-
-
-class _Recorder:
-    """Collects trials and per-step trajectories while episodes run."""
-
-    def __init__(self, env: SimUserEnv):
-        model = env.model
-        self.env = env
-        self.joints = [model.joint(BODY_PREFIX + joint_name(name)).qposadr[0] for name in INDEPENDENT_JOINTS]
-        self.muscles = [model.actuator(BODY_PREFIX + name).id for name in MUSCLES]
-        self.fingertip = env._fingertip
-        self.rows: list[dict[str, Any]] = []
-        self.steps: dict[str, list] = {key: [] for key in (
-            "episode", "trial", "time_s", "qpos", "joint_angles_rad", "fingertip_m", "fingertip_velocity_m_per_s",
-            "activation", "target_m", "target_radius_m",
-        )}  # fmt: skip
-        self._velocity = np.zeros(6)
-        self.env_steps = 0
-        self.warnings: dict[str, Any] | None = None
-        """The ``warnings`` entry of ``summary.json`` (see :class:`sim.monitor.EpisodeMonitor`)."""
-
-    def fingertip_position(self) -> np.ndarray:
-        return self.env.data.site_xpos[self.fingertip].copy()
-
-    def open_trial(self, episode: int, index: int, time_s: float) -> _Trial:
-        task = self.env.task
-        return _Trial(
-            episode, index, self.fingertip_position(), task.target_position.copy(), task.target_radius_m, time_s
-        )
-
-    def record_step(self, trial: _Trial, time_s: float) -> None:
-        data = self.env.data
-        mujoco.mj_objectVelocity(self.env.model, data, mujoco.mjtObj.mjOBJ_SITE, self.fingertip, self._velocity, 0)
-        steps = self.steps
-        steps["episode"].append(trial.episode)
-        steps["trial"].append(trial.index)
-        steps["time_s"].append(time_s)
-        steps["qpos"].append(data.qpos.copy())
-        steps["joint_angles_rad"].append(data.qpos[self.joints].copy())
-        steps["fingertip_m"].append(self.fingertip_position())
-        steps["fingertip_velocity_m_per_s"].append(self._velocity[3:].copy())
-        steps["activation"].append(data.act[self.env._act].copy())
-        steps["target_m"].append(trial.target.copy())
-        steps["target_radius_m"].append(trial.radius_m)
-
-    def close_trial(self, trial: _Trial, time_s: float, hit: bool) -> None:
-        config = self.env.task.config
-        trial_time = time_s - trial.started_s
-        end = self.fingertip_position()
-        self.rows.append({
-            "episode": trial.episode, "trial": trial.index,
-            "start_x": trial.start[0], "start_y": trial.start[1], "start_z": trial.start[2],
-            "target_x": trial.target[0], "target_y": trial.target[1], "target_z": trial.target[2],
-            "distance_m": float(np.linalg.norm(trial.target - trial.start)), "width_m": 2 * trial.radius_m,
-            "movement_time_s": trial_time - config.dwell_time_s if hit else trial_time,
-            "trial_time_s": trial_time, "hit": int(hit),
-            "end_x": end[0], "end_y": end[1], "end_z": end[2], "effort": trial.effort,
-        })  # fmt: skip
-
-
-def _normalize(user: User, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    return obs if user.normalization is None else user.normalization.normalize_obs(obs)  # type: ignore[return-value]
-
+_INTEGER_KEYS = ("episode", "trial")
 
 EpisodeProgress = Callable[[int, int], None]
 """Called with (episodes done, episodes in all) after each evaluation episode."""
 
 
-def run_episodes(
+class StepRecorder:
+    """The per-step arrays of ``trajectories.npz``: the shared keys and the task's ``extra_keys``."""
+
+    def __init__(self, env: SimUserEnv, extra_keys: Sequence[str] = (), integer_keys: Sequence[str] = ()):
+        model = env.model
+        self.env = env
+        self._joints = [model.joint(BODY_PREFIX + joint_name(name)).qposadr[0] for name in INDEPENDENT_JOINTS]
+        self._integer = (*_INTEGER_KEYS, *integer_keys)
+        self.steps: dict[str, list] = {key: [] for key in (*STEP_KEYS, *extra_keys)}
+        self._velocity = np.zeros(6)
+
+    def fingertip_position(self) -> np.ndarray:
+        return self.env.data.site_xpos[self.env._fingertip].copy()
+
+    def record(
+        self, episode: int, trial: int, time_s: float, target_m: np.ndarray, target_radius_m: float, **extras: Any
+    ) -> None:
+        env, data = self.env, self.env.data
+        mujoco.mj_objectVelocity(env.model, data, mujoco.mjtObj.mjOBJ_SITE, env._fingertip, self._velocity, 0)
+        values = {
+            "episode": episode, "trial": trial, "time_s": time_s, "qpos": data.qpos.copy(),
+            "joint_angles_rad": data.qpos[self._joints].copy(), "fingertip_m": self.fingertip_position(),
+            "fingertip_velocity_m_per_s": self._velocity[3:].copy(), "activation": data.act[env._act].copy(),
+            "target_m": np.array(target_m, dtype=float), "target_radius_m": target_radius_m, **extras,
+        }  # fmt: skip
+        if values.keys() != self.steps.keys():
+            raise ValueError(f"the step recorder needs exactly {sorted(self.steps)}; got {sorted(values)}")
+        for key, value in values.items():
+            self.steps[key].append(value)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        arrays = {
+            key: np.asarray(value, dtype=np.int32 if key in self._integer else np.float32)
+            for key, value in self.steps.items()
+        }
+        arrays["joint_names"] = np.array(INDEPENDENT_JOINTS)
+        arrays["muscle_names"] = np.array(MUSCLES)
+        return arrays
+
+
+@dataclass
+class EvaluationRun:
+    """What a task's evaluation runs its episodes with."""
+
+    user: User
+    env: SimUserEnv
+    episodes: int
+    """Episodes asked for; a task may run more (tracking rounds them up to whole sets)."""
+    seed: int
+    monitor: EpisodeMonitor
+    progress: EpisodeProgress | None
+    plots_dir: Path
+    """Where the task draws its figures."""
+    steps: int = 0
+    """Control steps run so far, over all episodes."""
+
+    def episode(self, index: int) -> Iterator[tuple[float, dict[str, Any] | None]]:
+        """Run deterministic episode ``index`` (seeded ``seed + index``); yield ``(time_s, info)`` after the
+        reset (``info`` None) and after each step.
+
+        The episode also ends at a step after which MuJoCo reset the unstable simulation (``monitor``)."""
+        env, normalization = self.env, self.user.normalization
+        obs, _ = env.reset(seed=self.seed + index)
+        yield 0.0, None
+        steps, done = 0, False
+        while not done:
+            normalized = obs if normalization is None else normalization.normalize_obs(obs)
+            action, _ = self.user.policy.predict(normalized, deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action)
+            steps += 1
+            self.steps += 1
+            done = self.monitor.after_step() or terminated or truncated
+            yield steps * env.control_period_s, info
+        self.monitor.end_episode()
+
+    def episode_done(self, done: int, total: int) -> None:
+        if self.progress is not None:
+            self.progress(done, total)
+
+
+@dataclass(frozen=True)
+class TaskResults:
+    """What a task's evaluation hands back to be written."""
+
+    columns: Sequence[str]
+    """The columns of ``trials.csv``."""
+    rows: list[dict[str, Any]]
+    """The rows of ``trials.csv``."""
+    recorder: StepRecorder
+    """The per-step arrays of ``trajectories.npz``."""
+    episodes: int
+    """Episodes run."""
+    summary: dict[str, Any]
+    """The task's own keys of ``summary.json``."""
+
+
+class TaskEvaluation(Protocol):
+    """A task's evaluation (its declaration's ``evaluation``): run the episodes of ``run`` with
+    :meth:`EvaluationRun.episode`, draw the task's figures into ``run.plots_dir``, call
+    :meth:`EvaluationRun.episode_done` after each episode."""
+
+    def __call__(self, run: EvaluationRun) -> TaskResults: ...
+
+
+def task_evaluation(entry: TaskEntry) -> TaskEvaluation:
+    """The evaluation ``entry`` declares (``"module:function"``), imported now: declarations stay light."""
+    module, _, name = entry.evaluation.partition(":")
+    return cast(TaskEvaluation, getattr(importlib.import_module(module), name))
+
+
+def effort_summary(rows: Sequence[dict[str, Any]], steps: int, row_name: str) -> dict[str, float | None]:
+    """Mean effort per row of ``trials.csv`` (the key ``mean_per_<row_name>``) and per control step."""
+    return {
+        f"mean_per_{row_name}": mean_or_none([row["effort"] for row in rows]),
+        "mean_per_step": float(sum(row["effort"] for row in rows) / max(steps, 1)),
+    }
+
+
+def mean_or_none(values: Sequence[float]) -> float | None:
+    return float(np.mean(values)) if len(values) else None
+
+
+def _variants(entry: TaskEntry) -> bool:
+    return "variant" in {f.name for f in dataclasses.fields(entry.config_class)}
+
+
+@dataclass(frozen=True)
+class _Evaluated:
+    results: TaskResults
+    scene: mujoco.MjModel
+    """The compiled scene before the first reset."""
+    task_config: Any
+    """The task's config as the episodes started (a task may change it between them)."""
+    warnings: dict[str, Any] | None
+
+
+def _run(
     user: User,
+    *,
     episodes: int,
     rate_hz: float,
     variant: str | None,
     seed: int,
-    *,
-    task_params: dict[str, Any] | None = None,
-    progress: EpisodeProgress | None = None,
-    stop: threading.Event | None = None,
-) -> _Recorder:
+    task_params: dict[str, Any] | None,
+    progress: EpisodeProgress | None,
+    stop: threading.Event | None,
+    plots_dir: Path,
+) -> _Evaluated:
+    entry = task_entry(user.config.task)
     params = {**user.config.task_params, **(task_params or {})}
     if variant is not None:
+        if not _variants(entry):
+            with_variants = ", ".join(name for name, task in TASKS.items() if _variants(task))
+            raise ConfigError(f"task variants exist for {with_variants} only, not for {entry.name!r}")
         params["variant"] = variant
+    evaluation = task_evaluation(entry)
     # One observation at a time: extra torch threads only spin and steal the core from the physics.
     torch.set_num_threads(1)
     env = make_env(user.config, action_rate_hz=rate_hz, task_params=params)
-    recorder = _Recorder(env)
-    period = env.control_period_s
+    scene, task_config = copy.copy(env.model), env.task_config
     try:
         with EpisodeMonitor(env.model, env.data, episodes, stop) as monitor:
-            for episode in range(episodes):
-                obs, _ = env.reset(seed=seed + episode)
-                time_s, trial_index = 0.0, 0
-                trial = recorder.open_trial(episode, trial_index, time_s)
-                recorder.record_step(trial, time_s)
-                terminated = truncated = False
-                while not (terminated or truncated):
-                    action, _ = user.policy.predict(_normalize(user, obs), deterministic=True)
-                    obs, _, terminated, truncated, info = env.step(action)
-                    truncated = monitor.after_step() or truncated  # MuJoCo reset the simulation
-                    time_s += period
-                    recorder.env_steps += 1
-                    trial.effort += info["effort"]
-                    if info["hit"] or info["timeout"]:
-                        recorder.record_step(trial, time_s)
-                        recorder.close_trial(trial, time_s, bool(info["hit"]))
-                        trial_index += 1
-                        trial = recorder.open_trial(episode, trial_index, time_s)
-                    recorder.record_step(trial, time_s)
-                monitor.end_episode()
-                if progress is not None:
-                    progress(episode + 1, episodes)
+            results = evaluation(EvaluationRun(user, env, episodes, seed, monitor, progress, plots_dir))
     finally:
         env.close()
-    recorder.warnings = monitor.summary()
-    return recorder
-
-
-def _trial_table(rows: list[dict[str, Any]]) -> analysis.TrialTable:
-    def column(name: str) -> np.ndarray:
-        return np.array([row[name] for row in rows])
-
-    def points(prefix: str) -> np.ndarray:
-        return np.column_stack([column(f"{prefix}_{axis}") for axis in "xyz"])
-
-    return analysis.TrialTable(
-        episode=column("episode"), trial=column("trial"),
-        start_position_m=points("start"), target_position_m=points("target"),
-        distance_m=column("distance_m"), width_m=column("width_m"),
-        movement_time_s=column("movement_time_s"), hit=column("hit").astype(bool), endpoint_m=points("end"),
-    )  # fmt: skip
-
-
-def _fit_fitts(table: analysis.TrialTable, rows: slice | np.ndarray) -> tuple[analysis.FittsFit | None, dict[str, Any]]:
-    """The Fitts fit of the trials ``rows`` selects, and its summary entry (the reason when it cannot be fitted)."""
-    try:
-        fit = analysis.fit_fitts(table.distance_m[rows], table.width_m[rows], table.movement_time_s[rows],
-                                 table.hit[rows])  # fmt: skip
-    except ValueError as error:
-        return None, {"error": str(error)}
-    return fit, {"a_s": fit.a_s, "b_s_per_bit": fit.b_s_per_bit, "r_squared": fit.r_squared,
-                 "n_groups": fit.n_groups, "n_trials": fit.n_trials}  # fmt: skip
-
-
-def _analyse(recorder: _Recorder, out_dir: Path) -> dict[str, Any]:
-    table = _trial_table(recorder.rows)
-    results: dict[str, Any] = {}
-    plot_dir = out_dir / "plots"
-    plot_dir.mkdir(exist_ok=True)
-    fit, results["fitts"] = _fit_fitts(table, slice(None))
-    if fit is not None:
-        plots.plot_fitts(fit, plot_dir, trials=table)
-    # The first trial of an episode starts from the resting arm, not from a target: ISO sequences skip it.
-    movements = table.trial > 0
-    _, results["fitts_between_targets"] = _fit_fitts(table, movements)
-    try:
-        previous = analysis.previous_target_positions(table)
-        throughput = analysis.effective_throughput(
-            previous[movements], table.target_position_m[movements], table.endpoint_m[movements],  # type: ignore[index]
-            table.movement_time_s[movements], table.hit[movements], table.episode[movements],
-        )  # fmt: skip
-        results["throughput"] = {
-            "throughput_bits_per_s": throughput.throughput_bits_per_s,
-            "error_rate": throughput.error_rate,
-            "mean_effective_width_m": float(np.mean(throughput.effective_width_m)),
-            "mean_effective_id_bits": float(np.mean(throughput.effective_id_bits)),
-            "sequences": int(throughput.sequence_ids.size),
-        }
-    except ValueError as error:
-        results["throughput"] = {"error": str(error)}
-    steps = {key: np.asarray(value) for key, value in recorder.steps.items()}
-    results["joint_angles_deg"] = analysis.joint_angle_spread(steps["joint_angles_rad"], INDEPENDENT_JOINTS)
-    projections, widths, comparisons = [], [], []
-    for row in recorder.rows:
-        if not row["hit"] or row["trial"] == 0:
-            continue
-        rows = (steps["episode"] == row["episode"]) & (steps["trial"] == row["trial"])
-        trajectory = analysis.Trajectory(steps["time_s"][rows], steps["fingertip_m"][rows],
-                                         steps["fingertip_velocity_m_per_s"][rows])  # fmt: skip
-        start = np.array([row["start_x"], row["start_y"], row["start_z"]])
-        target = np.array([row["target_x"], row["target_y"], row["target_z"]])
-        projection = analysis.project_trajectory(trajectory, start, target)
-        entry = analysis.first_entry_index(trajectory, target, row["width_m"] / 2)
-        projections.append(projection)
-        widths.append(row["width_m"])
-        if entry is not None and entry >= 1:
-            comparisons.append((row["movement_time_s"], analysis.compare_minimum_jerk(projection, entry)))
-    if projections:
-        plots.plot_projected_by_width(analysis.mean_projection_by_width(projections, widths), plot_dir)
-    if comparisons:
-        comparisons.sort(key=lambda item: item[0])
-        plots.plot_min_jerk(comparisons[len(comparisons) // 2][1], plot_dir)
-        results["minimum_jerk"] = {
-            "mean_position_rmse": float(np.mean([c.position_rmse for _, c in comparisons])),
-            "mean_velocity_rmse_per_s": float(np.mean([c.velocity_rmse_per_s for _, c in comparisons])),
-            "trials": len(comparisons),
-        }
-    return results
+    return _Evaluated(results, scene, task_config, monitor.summary())
 
 
 def evaluate(
@@ -337,68 +248,56 @@ def evaluate(
     """Run ``episodes`` deterministic episodes and write the files described in the module docstring.
 
     ``task_params`` override the task parameters the user was trained with (a device and its
-    targets, for instance); ``device_preview`` is a PNG of the device, shown in the reports. Setting
+    targets, for instance); ``device_preview`` is a PNG of the device, shown in the reports;
+    ``progress`` is called with (episodes done, episodes in all) after each episode. Setting
     ``stop`` ends the evaluation at the next step with :class:`sim.monitor.EvaluationStopped`.
     """
     if episodes < 1:
         raise ConfigError("episodes must be at least 1")
     loaded = load_user(user)
-    if loaded.config.task != "pointing":
-        # Tracking, choice reaction and remote driving: each task's own evaluation and files.
-        from sim.evaluations import evaluate_task  # it imports this module
-
-        return evaluate_task(loaded, out_dir, episodes=episodes, rate_hz=rate_hz, seed=seed, variant=variant,
-                             task_params=task_params, device_preview=device_preview, progress=progress,
-                             stop=stop)  # fmt: skip
-    out_dir.mkdir(parents=True, exist_ok=True)
-    recorder = run_episodes(loaded, episodes, rate_hz, variant, seed, task_params=task_params, progress=progress,
-                            stop=stop)  # fmt: skip
-
-    def write_trials(tmp: Path) -> None:
-        with open(tmp, "w", newline="") as file:
-            writer = csv.DictWriter(file, fieldnames=TRIAL_COLUMNS)
-            writer.writeheader()
-            writer.writerows(recorder.rows)
-
-    write_atomic(out_dir / "trials.csv", write_trials)
-    arrays: dict[str, Any] = {key: np.asarray(value, dtype=np.float32 if key not in ("episode", "trial") else np.int32)
-              for key, value in recorder.steps.items()}  # fmt: skip
-    arrays["joint_names"] = np.array(INDEPENDENT_JOINTS)
-    arrays["muscle_names"] = np.array(MUSCLES)
-
-    def write_npz(tmp: Path) -> None:
-        with open(tmp, "wb") as file:
-            np.savez_compressed(file, **arrays)
-
-    write_atomic(out_dir / "trajectories.npz", write_npz)
-    # The compiled scene (arm, task objects, device) that the replay viewer draws the qpos on.
-    write_atomic(out_dir / "model.mjb", lambda tmp: mujoco.mj_saveModel(recorder.env.model, str(tmp)))
-    rows = recorder.rows
-    hits = [row for row in rows if row["hit"]]
+    evaluated = _run(loaded, episodes=episodes, rate_hz=rate_hz, variant=variant, seed=seed, task_params=task_params,
+                     progress=progress, stop=stop, plots_dir=out_dir / PLOTS)  # fmt: skip
+    results, config = evaluated.results, evaluated.task_config
     summary: dict[str, Any] = {
-        **({"warnings": recorder.warnings} if recorder.warnings else {}),
+        **({"warnings": evaluated.warnings} if evaluated.warnings else {}),
         "user": loaded.name,
-        "episodes": episodes,
+        "task": loaded.config.task,
+        "episodes": results.episodes,
         "rate_hz": rate_hz,
-        "variant": variant or loaded.config.task_params.get("variant", "random"),
+        **({"variant": config.variant} if _variants(task_entry(loaded.config.task)) else {}),
         "seed": seed,
-        "task_params": _shown_task_params(recorder.env.task.config),
-        "trials": len(rows),
-        "hits": len(hits),
-        "success_rate": len(hits) / len(rows) if rows else 0.0,
-        "mean_trial_time_s": float(np.mean([row["trial_time_s"] for row in rows])) if rows else None,
-        "mean_movement_time_s": float(np.mean([row["movement_time_s"] for row in hits])) if hits else None,
-        "effort": {
-            "mean_per_trial": float(np.mean([row["effort"] for row in rows])) if rows else None,
-            "mean_per_step": float(sum(row["effort"] for row in rows) / max(recorder.env_steps, 1)),
-        },
-        **_analyse(recorder, out_dir),
+        "task_params": _shown_task_params(config),
+        **results.summary,
         "config": to_mapping(loaded.config),
         "versions": library_versions(),
     }
-    write_atomic(out_dir / "summary.json", lambda tmp: tmp.write_text(json.dumps(summary, indent=2) + "\n"))
-    write_report(out_dir, device_preview)
+    write_results(out_dir, evaluated.scene, results, summary, device_preview)
     return summary
+
+
+def write_results(
+    out_dir: Path, scene: mujoco.MjModel, results: TaskResults, summary: dict[str, Any], device_preview: Path | None
+) -> None:
+    """Write ``trials.csv``, ``trajectories.npz``, ``model.mjb`` (``scene``), ``summary.json`` and the reports."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    def write_trials(tmp: Path) -> None:
+        with open(tmp, "w", newline="") as file:
+            writer = csv.DictWriter(file, fieldnames=list(results.columns))
+            writer.writeheader()
+            writer.writerows(results.rows)
+
+    write_atomic(out_dir / TRIALS, write_trials)
+    arrays = results.recorder.arrays()
+
+    def write_npz(tmp: Path) -> None:
+        with open(tmp, "wb") as file:
+            np.savez_compressed(file, **arrays)  # type: ignore[arg-type]
+
+    write_atomic(out_dir / TRAJECTORIES, write_npz)
+    write_atomic(out_dir / MODEL, lambda tmp: mujoco.mj_saveModel(scene, str(tmp)))
+    write_atomic(out_dir / SUMMARY, lambda tmp: tmp.write_text(json.dumps(summary, indent=2) + "\n"))
+    write_report(out_dir, device_preview)
 
 
 def _shown_task_params(config: Any) -> dict[str, Any]:
@@ -416,7 +315,8 @@ class CurvePoint:
     """Training time to this checkpoint: the metrics log's steps over their steps/s, summed, so
     pauses and resumes do not count."""
     success_rate: float
-    mean_trial_time_s: float
+    mean_trial_time_s: float | None
+    """None for a task without trial times."""
 
 
 def learning_curve(
@@ -425,7 +325,7 @@ def learning_curve(
     """Success rate of every checkpoint of a run on the task as configured (without the curriculum),
     against training steps and wall time. Written to ``run_dir/curve.csv``."""
     steps = sorted(int(p.stem.split("_")[1]) for p in (run_dir / CHECKPOINTS).glob("step_*.zip"))
-    log = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines() if line.strip()]
+    log = [json.loads(line) for line in (run_dir / METRICS).read_text().splitlines() if line.strip()]
     elapsed, previous_step, wall_at = 0.0, 0, []
     for entry in log:
         elapsed += (entry["step"] - previous_step) / max(entry["steps_per_s"], 1e-9)
@@ -434,14 +334,17 @@ def learning_curve(
     points = []
     for step in steps:
         user = load_user(run_dir, step=step)
-        rows = run_episodes(user, episodes, rate_hz, None, seed).rows
+        with tempfile.TemporaryDirectory() as plots_dir:  # the curve keeps no figures
+            evaluated = _run(user, episodes=episodes, rate_hz=rate_hz, variant=None, seed=seed, task_params=None,
+                             progress=None, stop=None, plots_dir=Path(plots_dir))  # fmt: skip
+        summary = evaluated.results.summary
         at = next((wall for logged, wall in wall_at if logged >= step), None)
         points.append(
             CurvePoint(
                 step=step,
                 wall_time_s=None if at is None else round(at, 1),
-                success_rate=sum(row["hit"] for row in rows) / len(rows),
-                mean_trial_time_s=float(np.mean([row["trial_time_s"] for row in rows])),
+                success_rate=summary["success_rate"],
+                mean_trial_time_s=summary.get("mean_trial_time_s"),
             )
         )
 

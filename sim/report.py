@@ -27,9 +27,8 @@ from matplotlib.backends.backend_pdf import PdfPages
 
 from sim.files import write_atomic
 from sim.plots import MOVEMENT_TIME_PLOT, plot_movement_time
+from sim.results import PLOTS, REPORT_HTML, REPORT_PDF, SUMMARY, TRIALS
 
-REPORT_HTML = "report.html"
-REPORT_PDF = "report.pdf"
 PAGE_SIZE_IN = (8.27, 11.69)
 """A4 portrait, for the PDF's pages."""
 TEXT_WRAP_CHARS = 100
@@ -46,7 +45,7 @@ def _number(value: Any, unit: str = "", digits: int = 3) -> str:
 
 def headline_figures(summary: dict[str, Any]) -> list[tuple[str, str]]:
     """The report's table of figures as (label, formatted value), in reading order."""
-    if "figures" in summary:  # the tasks beyond pointing name their own figures (sim.evaluations)
+    if "figures" in summary:  # the tasks beyond pointing name their own figures (their evaluation.py)
         return [(str(label), str(value)) for label, value in summary["figures"].items()]
     fitts = summary.get("fitts") or {}
     between = summary.get("fitts_between_targets") or {}  # without each episode's first reach, from rest
@@ -216,10 +215,10 @@ def _write_pdf(tmp: Path, summary: dict[str, Any], plot_pngs: list[Path], previe
 
 def write_report(results_dir: Path, device_preview_png: Path | None = None) -> tuple[Path, Path]:
     """Write ``report.html`` and ``report.pdf`` of the evaluation in ``results_dir`` and return their paths."""
-    summary = json.loads((results_dir / "summary.json").read_text())
-    plot_dir = results_dir / "plots"
+    summary = json.loads((results_dir / SUMMARY).read_text())
+    plot_dir = results_dir / PLOTS
     if not (plot_dir / f"{MOVEMENT_TIME_PLOT}.svg").is_file() or not (plot_dir / f"{MOVEMENT_TIME_PLOT}.png").is_file():
-        movement_times = _hit_movement_times_s(results_dir / "trials.csv")
+        movement_times = _hit_movement_times_s(results_dir / TRIALS)
         if movement_times is not None:
             plot_movement_time(movement_times, plot_dir)
     plot_svgs = sorted(plot_dir.glob("*.svg"))

@@ -44,12 +44,10 @@ from sim.env import SimUserEnv
 from sim.files import write_atomic
 from sim.perception import TargetPerception
 from sim.tasks import task_entry
+from sim.user import CHECKPOINTS, FINAL_NORMALIZATION, FINAL_POLICY, latest_checkpoint, load_user
 from sim.vec_env import BatchVecEnv
 
-CHECKPOINTS = "checkpoints"
 METRICS = "metrics.jsonl"
-FINAL_POLICY = "policy.zip"
-FINAL_NORMALIZATION = "vecnormalize.pkl"
 
 
 # -- environments ----------------------------------------------------------------------------
@@ -294,11 +292,6 @@ def save_checkpoint(model: BaseAlgorithm, run_dir: Path) -> Path:
     return path
 
 
-def latest_checkpoint(run_dir: Path) -> tuple[int, Path] | None:
-    found = [(int(p.stem.split("_")[1]), p) for p in (run_dir / CHECKPOINTS).glob("step_*.zip")]
-    return max(found) if found else None
-
-
 # -- the run ---------------------------------------------------------------------------------
 def library_versions() -> dict[str, str]:
     versions = {"python": platform.python_version()}
@@ -330,8 +323,6 @@ def _initialise_from(
 ) -> None:
     """Copy a trained user's policy weights and observation statistics into a fresh model: the user
     ``source`` names, found in ``folder`` when the caller resolved the name itself."""
-    from sim.evaluation import load_user  # evaluation imports this module
-
     user = load_user(folder or source)
     if partial:
         _transfer(model, env, user, source)

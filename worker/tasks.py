@@ -26,9 +26,10 @@ from core.models import Device, Job, JobKind, JobStatus
 from core.queue import RUN_JOB
 from core.storage import PREVIEW_SUFFIX, ArtifactStore
 from sim.config import ConfigError, RunConfig, from_mapping
-from sim.evaluation import SHIPPED_USERS, evaluate, shipped_users
+from sim.evaluation import evaluate
 from sim.monitor import EvaluationStopped
-from sim.training import Progress, latest_checkpoint, train
+from sim.training import Progress, train
+from sim.user import SHIPPED_USERS, latest_checkpoint, shipped_users
 from worker.app import WorkerApp
 from worker.jobs import Claim, Standing, claim_job, fail_if_running, finish, heartbeat, one_line, without_paths
 

@@ -47,6 +47,9 @@ class TaskEntry:
     """The task's frozen config dataclass; its fields are the task's parameters."""
     task_class: type
     """Built as ``task_class(config, landmarks)``; see :class:`Task`."""
+    evaluation: str
+    """The task's evaluation, a :class:`sim.evaluation.TaskEvaluation`, as ``"module:function"``: it is imported
+    only when an evaluation runs, so that declaring a task loads neither torch nor matplotlib."""
     default_vision: VisionConfig | None
     """Vision the paper gives this task; ``None`` for none."""
     default_tactile: bool

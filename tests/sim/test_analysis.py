@@ -15,7 +15,7 @@ from sim.analysis import (
     project_trajectory,
     shannon_id_bits,
 )
-from sim.plots import plot_fitts, plot_min_jerk, plot_projected_by_width
+from sim.tasks.pointing.plots import plot_fitts, plot_min_jerk, plot_projected_by_width
 
 A_S = 0.1
 B_S_PER_BIT = 0.15

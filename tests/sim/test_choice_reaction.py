@@ -13,7 +13,7 @@ from sim.body import landmarks
 from sim.config import PerceptionSettings
 from sim.env import SimUserEnv
 from sim.evaluation import evaluate
-from sim.evaluations.choice_reaction import TRIAL_COLUMNS
+from sim.tasks.choice_reaction.evaluation import TRIAL_COLUMNS
 from sim.tasks.choice_reaction.task import BUTTON_COLOURS, ChoiceReactionConfig, new_presses
 from tests.sim.helpers import random_rollout, shipped_observations, tiny_trained_run
 

@@ -9,8 +9,9 @@ import pytest
 
 from sim.analysis import fit_fitts
 from sim.config import ConfigError, PerceptionSettings
-from sim.evaluation import TRIAL_COLUMNS, evaluate, learning_curve
+from sim.evaluation import evaluate, learning_curve
 from sim.monitor import EvaluationStopped, UnstableSimulation
+from sim.tasks.pointing.evaluation import TRIAL_COLUMNS
 from tests.sim.helpers import tiny_trained_run
 
 

@@ -14,7 +14,7 @@ from sim.body import landmarks
 from sim.config import PerceptionSettings
 from sim.env import SimUserEnv
 from sim.evaluation import evaluate
-from sim.evaluations.remote_driving import STEP_EXTRAS, TRIAL_COLUMNS
+from sim.tasks.remote_driving.evaluation import STEP_EXTRAS, TRIAL_COLUMNS
 from sim.tasks.remote_driving.task import RemoteDrivingConfig, car_acceleration, car_start, distance_reward
 from tests.sim.helpers import random_rollout, shipped_observations, tiny_trained_run
 

@@ -2,7 +2,8 @@
 
 import pytest
 
-from sim.evaluation import evaluate, shipped_users
+from sim.evaluation import evaluate
+from sim.user import shipped_users
 
 #: Measured for the episodes below: 0.052 m mean distance, inside 93 % of the time at 0.05 Hz.
 MEAN_DISTANCE_BOUND_M = 0.10

@@ -13,7 +13,7 @@ from sim.body import landmarks
 from sim.config import PerceptionSettings, load_config
 from sim.env import SimUserEnv
 from sim.evaluation import evaluate
-from sim.evaluations.tracking import F_MAX_HZ, TRIAL_COLUMNS
+from sim.tasks.tracking.evaluation import F_MAX_HZ, TRIAL_COLUMNS
 from sim.tasks.tracking.task import SineMixture, TrackingConfig
 from sim.training import Curriculum
 from tests.sim.helpers import CONFIGS, random_rollout, tiny_trained_run

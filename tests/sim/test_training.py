@@ -10,8 +10,8 @@ import torch
 from stable_baselines3 import PPO
 
 from sim.config import ConfigError, CurriculumPoint, PerceptionSettings, PPOSettings, RunConfig, TrainingSettings
-from sim.evaluation import load_user
-from sim.training import Curriculum, latest_checkpoint, make_env, train
+from sim.training import Curriculum, make_env, train
+from sim.user import latest_checkpoint, load_user
 
 ROLLOUT = 2 * 64  # n_envs * n_steps below
 

@@ -1,4 +1,5 @@
-"""Mid-air pointing (paper §4.2), declared: ``task.py`` holds its config and task."""
+"""Mid-air pointing (paper §4.2), declared: ``task.py`` holds its config and task, ``evaluation.py`` its
+evaluation, ``plots.py`` its figures."""
 
 from sim.perception import VisionConfig
 from sim.tasks.base import TaskEntry, TrialEvents
@@ -7,6 +8,7 @@ from sim.tasks.pointing.task import DEVICE_PREFIX, TARGET_SITE_PREFIX, PointingC
 TASK = TaskEntry(
     config_class=PointingConfig,
     task_class=PointingTask,
+    evaluation=f"{__name__}.evaluation:run_episodes",
     default_vision=VisionConfig(channels=("depth",)),
     default_tactile=False,
     trial_events=TrialEvents(success=("hit",), failure=("timeout",)),

@@ -1,6 +1,6 @@
 """Evaluating a remote-driving user (paper §4.3.3, Fig. 8).
 
-Files, besides those every evaluation writes (:mod:`sim.evaluations.common`):
+Files, besides what every evaluation writes (:mod:`sim.evaluation`):
 
 - ``trials.csv``: one row per episode: ``episode, car_start_m, box_m`` (positions along the track,
   the user's right positive), ``started_in_box`` (0/1: the car starts inside the box, so a user
@@ -21,23 +21,13 @@ Files, besides those every evaluation writes (:mod:`sim.evaluations.common`):
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
-from sim.env import SimUserEnv
-from sim.evaluations.common import Progress, StepLog, TaskResults, effort_summary, episode_steps, mean_or_none
-from sim.monitor import EpisodeMonitor
-from sim.plots import save_figure
-from sim.tasks.remote_driving import RemoteDrivingTask
-
-if TYPE_CHECKING:
-    from sim.evaluation import User
+from sim.evaluation import EvaluationRun, StepRecorder, TaskResults, effort_summary, mean_or_none
+from sim.tasks.remote_driving.plots import plot_distances
+from sim.tasks.remote_driving.task import RemoteDrivingTask
 
 TRIAL_COLUMNS = (
     "episode", "car_start_m", "box_m", "started_in_box", "first_touch_s", "time_to_park_s", "parked_at_end",
@@ -49,27 +39,19 @@ STEP_EXTRAS = (
 )  # fmt: skip
 
 
-def run_episodes(
-    user: User,
-    env: SimUserEnv,
-    *,
-    episodes: int,
-    seed: int,
-    progress: Progress | None,
-    monitor: EpisodeMonitor,
-    plots_dir: Path,
-) -> TaskResults:
+def run_episodes(run: EvaluationRun) -> TaskResults:
+    env, episodes = run.env, run.episodes
     task = env.task
     assert isinstance(task, RemoteDrivingTask)
     half_box = task.config.target_length_m / 2
-    log = StepLog(env, extra_keys=STEP_EXTRAS, integer_keys=("parked",))
+    log = StepRecorder(env, extra_keys=STEP_EXTRAS, integer_keys=("parked",))
     rows: list[dict[str, Any]] = []
     for episode in range(episodes):
         first_touch = first_parked = None
         parked_steps, steps, effort = 0, 0, 0.0
         car_start = box = 0.0
         parked = False
-        for time_s, info in episode_steps(user, env, seed + episode, monitor):
+        for time_s, info in run.episode(episode):
             fingertip = env.data.site_xpos[env._fingertip]
             car_box = abs(task.car_position_m - task.box_position_m)
             if info is None:
@@ -106,8 +88,7 @@ def run_episodes(
             "parked_at_end": int(parked), "parked_fraction": parked_steps / max(steps, 1),
             "final_car_box_distance_m": abs(task.car_position_m - task.box_position_m), "effort": effort,
         })  # fmt: skip
-        if progress is not None:
-            progress(episode + 1, episodes)
+        run.episode_done(episode + 1, episodes)
 
     parked_at_end = float(np.mean([row["parked_at_end"] for row in rows]))
     park_times = [row["time_to_park_s"] for row in rows if row["time_to_park_s"] != ""]
@@ -117,7 +98,7 @@ def run_episodes(
     park_times_outside = [row["time_to_park_s"] for row in outside if row["time_to_park_s"] != ""]
     driven = mean_or_none([row["parked_at_end"] for row in outside])
     mean_park_outside = mean_or_none(park_times_outside)
-    plot_distances(log, half_box, plots_dir)
+    plot_distances(log, half_box, run.plots_dir)
     mean_park = mean_or_none(park_times)
     summary: dict[str, Any] = {
         "trials": episodes,
@@ -132,7 +113,7 @@ def run_episodes(
         "mean_time_to_touch_s": mean_or_none(touch_times),
         "parked_fraction": parked_fraction,
         "box_half_length_m": half_box,
-        "effort": effort_summary(rows, log, "episode"),
+        "effort": effort_summary(rows, run.steps, "episode"),
         "figures": {
             "Episodes": str(episodes),
             "Parked at the end": f"{100 * parked_at_end:.1f} %",
@@ -152,29 +133,3 @@ def run_episodes(
         ),
     }
     return TaskResults(TRIAL_COLUMNS, rows, log, episodes, summary)
-
-
-def plot_distances(
-    log: StepLog, box_half_length_m: float, out_dir: Path, name: str = "remote_driving_distances"
-) -> list[Path]:
-    """Fingertip-to-knob and car-to-box distance against time, mean and range (paper Fig. 8)."""
-    episode = np.asarray(log.steps["episode"])
-    time_all = np.asarray(log.steps["time_s"])
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for key, label, colour in (
-        ("fingertip_stick_distance_m", "fingertip to stick", "teal"),
-        ("car_box_distance_m", "car to box", "tab:red"),
-    ):
-        values = np.asarray(log.steps[key])
-        curves = [values[episode == e] for e in np.unique(episode)]
-        length = min(len(c) for c in curves)
-        stacked = np.array([c[:length] for c in curves])
-        time_s = time_all[episode == episode[0]][:length]
-        ax.plot(time_s, stacked.mean(axis=0), color=colour, label=label)
-        ax.fill_between(time_s, stacked.min(axis=0), stacked.max(axis=0), color=colour, alpha=0.2)
-    ax.axhline(box_half_length_m, color="tab:red", linestyle="--", linewidth=1, label="box half length")
-    ax.set_xlabel("Time [s]")
-    ax.set_ylabel("Distance [m]")
-    ax.set_title(f"Remote driving, {len(np.unique(episode))} episodes")
-    ax.legend()
-    return save_figure(fig, out_dir, name)

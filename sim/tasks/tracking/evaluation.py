@@ -2,7 +2,7 @@
 
 The user tracks targets whose highest frequency ``f_max`` is each of :data:`F_MAX_HZ` in turn
 (1 Hz lies beyond the training range); ``episodes`` are split evenly over them, so 40 gives the
-paper's 10 per frequency. Files, besides those every evaluation writes (:mod:`sim.evaluations.common`):
+paper's 10 per frequency. Files, besides what every evaluation writes (:mod:`sim.evaluation`):
 
 - ``trials.csv``: one row per episode: ``episode, f_max_hz, mean_distance_m`` (fingertip to target
   centre, over the episode), ``final_distance_m``, ``first_inside_s`` (when the fingertip first
@@ -19,23 +19,13 @@ paper's 10 per frequency. Files, besides those every evaluation writes (:mod:`si
 from __future__ import annotations
 
 import math
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
-from sim.env import SimUserEnv
-from sim.evaluations.common import Progress, StepLog, TaskResults, effort_summary, episode_steps, mean_or_none
-from sim.monitor import EpisodeMonitor
-from sim.plots import save_figure
-from sim.tasks.tracking import TrackingTask
-
-if TYPE_CHECKING:
-    from sim.evaluation import User
+from sim.evaluation import EvaluationRun, StepRecorder, TaskResults, effort_summary, mean_or_none
+from sim.tasks.tracking.plots import plot_distance
+from sim.tasks.tracking.task import TrackingTask
 
 F_MAX_HZ = (0.05, 0.25, 0.5, 1.0)
 """Highest target frequencies evaluated (paper Fig. 7)."""
@@ -46,29 +36,21 @@ TRIAL_COLUMNS = (
 )  # fmt: skip
 
 
-def run_episodes(
-    user: User,
-    env: SimUserEnv,
-    *,
-    episodes: int,
-    seed: int,
-    progress: Progress | None,
-    monitor: EpisodeMonitor,
-    plots_dir: Path,
-) -> TaskResults:
-    per_frequency = math.ceil(episodes / len(F_MAX_HZ))
+def run_episodes(run: EvaluationRun) -> TaskResults:
+    env = run.env
+    per_frequency = math.ceil(run.episodes / len(F_MAX_HZ))
     total = per_frequency * len(F_MAX_HZ)
     task = env.task
     assert isinstance(task, TrackingTask)
     radius = task.target_radius_m
-    log = StepLog(env, extra_keys=("f_max_hz", "distance_to_centre_m"))
+    log = StepRecorder(env, extra_keys=("f_max_hz", "distance_to_centre_m"))
     rows: list[dict[str, Any]] = []
     episode = 0
     for level, f_max in enumerate(F_MAX_HZ):
         env.update_task_config(f_max_hz=f_max)
         for _ in range(per_frequency):
             distances, effort, first_inside = [], 0.0, None
-            for time_s, info in episode_steps(user, env, seed + episode, monitor):
+            for time_s, info in run.episode(episode):
                 distance = float(np.linalg.norm(env.data.site_xpos[env._fingertip] - task.target_position))
                 log.record(
                     episode, level, time_s, task.target_position, radius, f_max_hz=f_max, distance_to_centre_m=distance
@@ -89,8 +71,7 @@ def run_episodes(
                 "effort": effort,
             })  # fmt: skip
             episode += 1
-            if progress is not None:
-                progress(episode, total)
+            run.episode_done(episode, total)
 
     by_frequency = {}
     for f_max in F_MAX_HZ:
@@ -103,7 +84,7 @@ def run_episodes(
         }
     inside_fraction = float(np.mean([row["inside_fraction"] for row in rows]))
     mean_distance = float(np.mean([row["mean_distance_m"] for row in rows]))
-    plot_distance(log, radius, plots_dir)
+    plot_distance(log, F_MAX_HZ, radius, run.plots_dir)
     summary: dict[str, Any] = {
         "trials": len(rows),
         "success_rate": inside_fraction,
@@ -111,7 +92,7 @@ def run_episodes(
         "mean_distance_m": mean_distance,
         "target_radius_m": radius,
         "by_f_max_hz": by_frequency,
-        "effort": effort_summary(rows, log, "episode"),
+        "effort": effort_summary(rows, run.steps, "episode"),
         "figures": {
             "Episodes": str(len(rows)),
             "Time inside the target": f"{100 * inside_fraction:.1f} %",
@@ -127,26 +108,3 @@ def run_episodes(
         ),
     }
     return TaskResults(TRIAL_COLUMNS, rows, log, len(rows), summary)
-
-
-def plot_distance(log: StepLog, target_radius_m: float, out_dir: Path, name: str = "tracking_distance") -> list[Path]:
-    """Distance to the target centre against time: mean and range of each ``f_max`` (paper Fig. 7)."""
-    steps = {key: np.asarray(log.steps[key]) for key in ("episode", "time_s", "f_max_hz", "distance_to_centre_m")}
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for f_max in F_MAX_HZ:
-        episodes = np.unique(steps["episode"][steps["f_max_hz"] == f_max])
-        if not len(episodes):
-            continue
-        curves = [steps["distance_to_centre_m"][steps["episode"] == e] for e in episodes]
-        length = min(len(c) for c in curves)
-        stacked = np.array([c[:length] for c in curves])
-        time_s = steps["time_s"][steps["episode"] == episodes[0]][:length]
-        (line,) = ax.plot(time_s, stacked.mean(axis=0), label=f"f_max = {f_max} Hz (n = {len(episodes)})")
-        ax.fill_between(time_s, stacked.min(axis=0), stacked.max(axis=0), color=line.get_color(), alpha=0.2)
-    ax.axhline(target_radius_m, color="grey", linestyle="--", linewidth=1, label="target radius")
-    ax.set_yscale("log")
-    ax.set_xlabel("Time [s]")
-    ax.set_ylabel("Fingertip to target centre [m]")
-    ax.set_title("Tracking: distance to the target")
-    ax.legend()
-    return save_figure(fig, out_dir, name)

@@ -1,6 +1,6 @@
 """Evaluating a choice-reaction user (paper §4.3.2).
 
-Files, besides those every evaluation writes (:mod:`sim.evaluations.common`):
+Files, besides what every evaluation writes (:mod:`sim.evaluation`):
 
 - ``trials.csv``: one row per stimulus: ``episode, trial, stimulus`` (index of the button shown,
   left to right), ``colour``, ``pressed`` (the button pressed; -1 for none), ``correct`` (0/1),
@@ -17,53 +17,35 @@ Files, besides those every evaluation writes (:mod:`sim.evaluations.common`):
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
-from sim.env import SimUserEnv
-from sim.evaluations.common import Progress, StepLog, TaskResults, effort_summary, episode_steps, mean_or_none
-from sim.monitor import EpisodeMonitor
-from sim.plots import save_figure
-from sim.tasks.choice_reaction import BUTTON_COLOURS, ChoiceReactionTask
-
-if TYPE_CHECKING:
-    from sim.evaluation import User
+from sim.evaluation import EvaluationRun, StepRecorder, TaskResults, effort_summary, mean_or_none
+from sim.tasks.choice_reaction import TASK
+from sim.tasks.choice_reaction.plots import plot_reaction_times
+from sim.tasks.choice_reaction.task import BUTTON_COLOURS, ChoiceReactionTask
 
 TRIAL_COLUMNS = (
     "episode", "trial", "stimulus", "colour", "pressed", "correct", "timed_out", "reaction_time_s", "trial_time_s",
     "effort",
 )  # fmt: skip
-HISTOGRAM_BINS = 20
 
 
-def run_episodes(
-    user: User,
-    env: SimUserEnv,
-    *,
-    episodes: int,
-    seed: int,
-    progress: Progress | None,
-    monitor: EpisodeMonitor,
-    plots_dir: Path,
-) -> TaskResults:
+def run_episodes(run: EvaluationRun) -> TaskResults:
+    env, events = run.env, TASK.trial_events
     task = env.task
     assert isinstance(task, ChoiceReactionTask)
     colours = list(BUTTON_COLOURS)
-    log = StepLog(
+    log = StepRecorder(
         env, extra_keys=("stimulus", "pressed_button", "button_force_n", "button_depth_m"),
         integer_keys=("stimulus", "pressed_button"),
     )  # fmt: skip
     rows: list[dict[str, Any]] = []
     episode_times: list[float] = []
-    for episode in range(episodes):
+    for episode in range(run.episodes):
         trial, onset, effort, time_s = 0, 0.0, 0.0, 0.0
-        for time_s, info in episode_steps(user, env, seed + episode, monitor):
+        for time_s, info in run.episode(episode):
             # The step that ends a trial belongs to it, though the screen already shows the next stimulus.
             stimulus = task.stimulus if info is None else int(info["stimulus"])
             pressed = -1 if info is None else int(info["pressed_button"])
@@ -75,17 +57,16 @@ def run_episodes(
             if info is None:
                 continue
             effort += info["effort"]
-            if info["hit"] or info["wrong_press"] or info["timeout"]:
+            if events.ended(info):
                 rows.append({
                     "episode": episode, "trial": trial, "stimulus": stimulus, "colour": colours[stimulus],
-                    "pressed": pressed, "correct": int(bool(info["hit"])), "timed_out": int(bool(info["timeout"])),
+                    "pressed": pressed, "correct": int(events.succeeded(info)), "timed_out": int(bool(info["timeout"])),
                     "reaction_time_s": time_s - onset if pressed >= 0 else "", "trial_time_s": time_s - onset,
                     "effort": effort,
                 })  # fmt: skip
                 trial, onset, effort = trial + 1, time_s, 0.0
         episode_times.append(time_s)
-        if progress is not None:
-            progress(episode + 1, episodes)
+        run.episode_done(episode + 1, run.episodes)
 
     correct = [row for row in rows if row["correct"]]
     accuracy = len(correct) / len(rows)
@@ -99,7 +80,7 @@ def run_episodes(
             "correct": len(answered),
             "mean_reaction_time_s": mean_or_none([row["reaction_time_s"] for row in answered]),
         }
-    plot_reaction_times(rows, plots_dir)
+    plot_reaction_times(rows, run.plots_dir)
     summary: dict[str, Any] = {
         "trials": len(rows),
         "success_rate": accuracy,
@@ -112,7 +93,7 @@ def run_episodes(
         "mean_episode_time_s": float(np.mean(episode_times)),
         "sd_episode_time_s": float(np.std(episode_times)),
         "by_button": by_button,
-        "effort": effort_summary(rows, log, "trial"),
+        "effort": effort_summary(rows, run.steps, "trial"),
         "figures": {
             "Stimuli": str(len(rows)),
             "Accuracy": f"{100 * accuracy:.1f} %",
@@ -127,24 +108,4 @@ def run_episodes(
             + f", episode time {np.mean(episode_times):.2f} s"
         ),
     }
-    return TaskResults(TRIAL_COLUMNS, rows, log, episodes, summary)
-
-
-def plot_reaction_times(rows: list[dict[str, Any]], out_dir: Path, name: str = "reaction_times") -> list[Path]:
-    """Histogram of the correct presses' reaction times, stacked by button."""
-    fig, ax = plt.subplots(figsize=(6, 4))
-    correct = [row for row in rows if row["correct"]]
-    if correct:
-        times = [
-            [row["reaction_time_s"] for row in correct if row["stimulus"] == i] for i in range(len(BUTTON_COLOURS))
-        ]
-        colours = [rgba[:3] for rgba in BUTTON_COLOURS.values()]
-        bins = min(HISTOGRAM_BINS, max(len(correct), 1))
-        ax.hist(times, bins=bins, stacked=True, color=colours, label=list(BUTTON_COLOURS))
-        ax.legend()
-    else:
-        ax.text(0.5, 0.5, "no correct presses", ha="center", va="center", transform=ax.transAxes)
-    ax.set_xlabel("Reaction time, stimulus to press [s]")
-    ax.set_ylabel("Correct presses")
-    ax.set_title(f"Choice reaction, {len(correct)} of {len(rows)} stimuli answered correctly")
-    return save_figure(fig, out_dir, name)
+    return TaskResults(TRIAL_COLUMNS, rows, log, run.episodes, summary)
