@@ -6,10 +6,12 @@ import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
-#: What an evaluation writes (see `sim.evaluation`), by the name the API serves it under.
+#: What an evaluation writes, by name: `sim.results`'s names, restated because core never imports sim (a test
+#: keeps them equal).
 SUMMARY = "summary.json"
 TRIALS = "trials.csv"
 TRAJECTORIES = "trajectories.npz"
+MODEL = "model.mjb"
 PLOTS = "plots"
 REPORT_HTML = "report.html"
 REPORT_PDF = "report.pdf"
@@ -39,7 +41,7 @@ class JobFiles:
         return self.root / "results"
 
     def result(self, name: str) -> Path:
-        """One file of the results (``SUMMARY``, ``TRIALS``, ``TRAJECTORIES``, ``REPORT_HTML``, ``REPORT_PDF``)."""
+        """One file of the results (``SUMMARY``, ``TRIALS``, ``TRAJECTORIES``, ``MODEL``, ``REPORT_HTML``, ...)."""
         return self.results_dir / name
 
     def plot_names(self) -> list[str]:

@@ -23,15 +23,13 @@ from pathlib import Path
 from sqlalchemy.orm import Session
 
 from backend.services.jobs import get_job
-from core.job_files import TRAJECTORIES, JobFiles
+from core.job_files import MODEL, TRAJECTORIES, JobFiles
 from core.models import JobKind, JobStatus
 from core.settings import Settings
 from frontend.viewer import READY_PREFIX, VIEWER_MODULE
 
 logger = logging.getLogger(__name__)
 
-#: What the viewer reads besides the trajectories: the compiled scene (`sim.evaluation` writes it).
-MODEL = "model.mjb"
 #: Lines of a viewer's output kept to explain a failed start.
 _OUTPUT_TAIL_LINES = 20
 _STOP_TIMEOUT_S = 5.0

@@ -39,15 +39,13 @@ from frontend.viewer.replay import (
     segment_targets,
     speed_label,
 )
+from sim.results import MODEL, TRAJECTORIES, TRIALS
 
 if TYPE_CHECKING:
     from sim.rendering import OffscreenRenderer
 
 logger = logging.getLogger(__name__)
 
-MODEL_FILE = "model.mjb"
-TRAJECTORIES_FILE = "trajectories.npz"
-TRIALS_FILE = "trials.csv"
 #: The scene is redrawn at most this often; the panel (slider, status, bars, eye image) less often.
 FRAME_PERIOD_S = 1 / 30
 PANEL_PERIOD_S = 0.1
@@ -76,21 +74,21 @@ class ReplayData:
     @classmethod
     def load(cls, results_dir: Path) -> ReplayData:
         """Read ``results_dir``; raises `ReplayDataError` when it cannot be replayed."""
-        model_path = results_dir / MODEL_FILE
+        model_path = results_dir / MODEL
         if not model_path.is_file():
-            raise ReplayDataError(f"{results_dir} has no {MODEL_FILE} (the compiled scene to draw)")
-        if not (results_dir / TRAJECTORIES_FILE).is_file():
-            raise ReplayDataError(f"{results_dir} has no {TRAJECTORIES_FILE}")
+            raise ReplayDataError(f"{results_dir} has no {MODEL} (the compiled scene to draw)")
+        if not (results_dir / TRAJECTORIES).is_file():
+            raise ReplayDataError(f"{results_dir} has no {TRAJECTORIES}")
         try:
             model = mujoco.MjModel.from_binary_path(str(model_path))
         except Exception as error:  # MuJoCo reports a bad file with a plain Exception
-            raise ReplayDataError(f"cannot load {MODEL_FILE}: {error}") from error
-        trajectories = Trajectories.load(results_dir / TRAJECTORIES_FILE)
+            raise ReplayDataError(f"cannot load {MODEL}: {error}") from error
+        trajectories = Trajectories.load(results_dir / TRAJECTORIES)
         if trajectories.qpos.shape[1] != model.nq:
             raise ReplayDataError(
-                f"{TRAJECTORIES_FILE} holds {trajectories.qpos.shape[1]} qpos values per step, {MODEL_FILE} {model.nq}"
+                f"{TRAJECTORIES} holds {trajectories.qpos.shape[1]} qpos values per step, {MODEL} {model.nq}"
             )
-        return cls(model, trajectories, load_outcomes(results_dir / TRIALS_FILE))
+        return cls(model, trajectories, load_outcomes(results_dir / TRIALS))
 
 
 def _eye_renderer(model: mujoco.MjModel) -> OffscreenRenderer | None:
