@@ -2,7 +2,8 @@
 
 One pipeline for every task. ``evaluate(user, out_dir)`` loads the user, builds its environment, runs the
 evaluation its task declares (``sim/tasks/<task>/evaluation.py``: the task's episode loop, trial rows, summary
-figures and plots) and writes into ``out_dir`` (the names are :mod:`sim.results`'s):
+figures and plots) and writes into ``out_dir`` (the names are :mod:`sim.results`'s, and what the files hold is
+written down, a line on each column and key, in ``sim/results.json`` and the task's ``results.json``):
 
 - ``trials.csv``: one row per trial, with the task's columns;
 - ``trajectories.npz``: per control step ``episode, trial, time_s, qpos`` (the whole model's, for replay),
@@ -47,17 +48,16 @@ from sim.env import SimUserEnv
 from sim.files import write_atomic
 from sim.monitor import EpisodeMonitor
 from sim.report import write_report
-from sim.results import MODEL, PLOTS, SUMMARY, TRAJECTORIES, TRIALS
+from sim.results import MODEL, PLOTS, SCHEMA, SHARED_TRAJECTORIES, SUMMARY, TRAJECTORIES, TRIALS, ResultsSchema
 from sim.scene import BODY_PREFIX
 from sim.tasks import TASKS, TaskEntry, task_entry
 from sim.training import CHECKPOINTS, METRICS, library_versions, make_env
 from sim.user import User, load_user
 
-#: Per-step keys of every task's ``trajectories.npz``.
-STEP_KEYS = (
-    "episode", "trial", "time_s", "qpos", "joint_angles_rad", "fingertip_m", "fingertip_velocity_m_per_s",
-    "activation", "target_m", "target_radius_m",
-)  # fmt: skip
+_NAMES = {"joint_names": INDEPENDENT_JOINTS, "muscle_names": MUSCLES}
+"""The arrays of ``trajectories.npz`` written once rather than per step."""
+STEP_KEYS = tuple(key for key in SHARED_TRAJECTORIES if key not in _NAMES)
+"""Per-step arrays of every task's ``trajectories.npz``."""
 _INTEGER_KEYS = ("episode", "trial")
 
 EpisodeProgress = Callable[[int, int], None]
@@ -99,15 +99,15 @@ class StepRecorder:
             key: np.asarray(value, dtype=np.int32 if key in self._integer else np.float32)
             for key, value in self.steps.items()
         }
-        arrays["joint_names"] = np.array(INDEPENDENT_JOINTS)
-        arrays["muscle_names"] = np.array(MUSCLES)
-        return arrays
+        return {**arrays, **{key: np.array(names) for key, names in _NAMES.items()}}
 
 
 @dataclass
 class EvaluationRun:
     """What a task's evaluation runs its episodes with."""
 
+    task: TaskEntry
+    """The task's declaration, as the registry holds it: its trial events, its results schema."""
     user: User
     env: SimUserEnv
     episodes: int
@@ -139,6 +139,11 @@ class EvaluationRun:
             yield steps * env.control_period_s, info
         self.monitor.end_episode()
 
+    def step_recorder(self, integer_keys: Sequence[str] = ()) -> StepRecorder:
+        """A recorder of the shared arrays and the task's own (its ``results.json``); ``integer_keys`` of those
+        are stored as integers."""
+        return StepRecorder(self.env, tuple(self.task.results.own_trajectories), integer_keys)
+
     def episode_done(self, done: int, total: int) -> None:
         if self.progress is not None:
             self.progress(done, total)
@@ -148,10 +153,8 @@ class EvaluationRun:
 class TaskResults:
     """What a task's evaluation hands back to be written."""
 
-    columns: Sequence[str]
-    """The columns of ``trials.csv``."""
     rows: list[dict[str, Any]]
-    """The rows of ``trials.csv``."""
+    """The rows of ``trials.csv``, each with the columns of the task's ``results.json``."""
     recorder: StepRecorder
     """The per-step arrays of ``trajectories.npz``."""
     episodes: int
@@ -226,7 +229,7 @@ def _run(
     scene, task_config = copy.copy(env.model), env.task_config
     try:
         with EpisodeMonitor(env.model, env.data, episodes, stop) as monitor:
-            results = evaluation(EvaluationRun(user, env, episodes, seed, monitor, progress, plots_dir))
+            results = evaluation(EvaluationRun(entry, user, env, episodes, seed, monitor, progress, plots_dir))
     finally:
         env.close()
     return _Evaluated(results, scene, task_config, monitor.summary())
@@ -257,38 +260,55 @@ def evaluate(
     loaded = load_user(user)
     evaluated = _run(loaded, episodes=episodes, rate_hz=rate_hz, variant=variant, seed=seed, task_params=task_params,
                      progress=progress, stop=stop, plots_dir=out_dir / PLOTS)  # fmt: skip
-    results, config = evaluated.results, evaluated.task_config
+    results, config, entry = evaluated.results, evaluated.task_config, task_entry(loaded.config.task)
     summary: dict[str, Any] = {
         **({"warnings": evaluated.warnings} if evaluated.warnings else {}),
         "user": loaded.name,
         "task": loaded.config.task,
         "episodes": results.episodes,
         "rate_hz": rate_hz,
-        **({"variant": config.variant} if _variants(task_entry(loaded.config.task)) else {}),
+        **({"variant": config.variant} if _variants(entry) else {}),
         "seed": seed,
         "task_params": _shown_task_params(config),
         **results.summary,
         "config": to_mapping(loaded.config),
         "versions": library_versions(),
     }
-    write_results(out_dir, evaluated.scene, results, summary, device_preview)
+    write_results(out_dir, entry.results, evaluated.scene, results, summary, device_preview)
     return summary
 
 
 def write_results(
-    out_dir: Path, scene: mujoco.MjModel, results: TaskResults, summary: dict[str, Any], device_preview: Path | None
+    out_dir: Path,
+    schema: ResultsSchema,
+    scene: mujoco.MjModel,
+    results: TaskResults,
+    summary: dict[str, Any],
+    device_preview: Path | None,
 ) -> None:
-    """Write ``trials.csv``, ``trajectories.npz``, ``model.mjb`` (``scene``), ``summary.json`` and the reports."""
+    """Write ``trials.csv``, ``trajectories.npz``, ``model.mjb`` (``scene``), ``summary.json`` and the reports;
+    refuse results that differ from the task's ``schema``."""
+    arrays = results.recorder.arrays()
+    columns = schema.trial_columns
+    problems = []
+    if any(tuple(row) != columns for row in results.rows):
+        problems.append(f"trial rows need the columns {', '.join(columns)}")
+    if set(arrays) != set(schema.trajectories):
+        problems.append(f"trajectories have {', '.join(arrays)}; the schema names {', '.join(schema.trajectories)}")
+    mismatch = schema.summary_mismatch(summary)
+    if mismatch:
+        problems.append(f"the summary {mismatch}")
+    if problems:
+        raise ValueError(f"the results differ from the task's {SCHEMA}: {'; '.join(problems)}")
     out_dir.mkdir(parents=True, exist_ok=True)
 
     def write_trials(tmp: Path) -> None:
         with open(tmp, "w", newline="") as file:
-            writer = csv.DictWriter(file, fieldnames=list(results.columns))
+            writer = csv.DictWriter(file, fieldnames=columns)
             writer.writeheader()
             writer.writerows(results.rows)
 
     write_atomic(out_dir / TRIALS, write_trials)
-    arrays = results.recorder.arrays()
 
     def write_npz(tmp: Path) -> None:
         with open(tmp, "wb") as file:

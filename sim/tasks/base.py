@@ -3,6 +3,8 @@ environment (:class:`Task`, :class:`TaskStep`)."""
 
 from __future__ import annotations
 
+import functools
+import importlib.resources
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -14,6 +16,7 @@ from gymnasium import spaces
 from sim.perception import VisionConfig
 from sim.physics import SimState
 from sim.registration import env_id
+from sim.results import SCHEMA, ResultsSchema
 from sim.schema import config_schema
 
 
@@ -39,8 +42,8 @@ class TaskEntry:
     """A task's declaration: ``TASK = TaskEntry(...)`` in the ``__init__`` of its folder, ``sim/tasks/<name>/``.
 
     The registry (:mod:`sim.tasks`) finds it there and fills in ``name`` and ``package``; everything else
-    about the task (its Gymnasium id, its description for the platform, training's success counting) is
-    derived from it.
+    about the task (its Gymnasium id, its description for the platform, training's success counting, the
+    evaluation run for it, the contract of its result files in ``results.json``) is derived from it.
     """
 
     config_class: type
@@ -68,6 +71,11 @@ class TaskEntry:
     @property
     def env_id(self) -> str:
         return env_id(self.name)
+
+    @functools.cached_property
+    def results(self) -> ResultsSchema:
+        """What the task's evaluation files hold: ``results.json`` in its folder with the shared part."""
+        return ResultsSchema.load(importlib.resources.files(self.package) / SCHEMA)
 
     def describe(self) -> dict[str, Any]:
         """What the platform shows of the task (``python -m sim.tasks``): its parameters as JSON Schema, those

@@ -28,6 +28,8 @@ from frontend.viewer.replay import (
     polyline_segments,
     segment_targets,
 )
+from sim.results import SHARED_TRAJECTORIES
+from sim.tasks import task_entry
 from tests.backend.conftest import REPO_ROOT
 from tests.frontend.tiny_results import EPISODE, TIME_S, TINY_SCENE, TRIAL, tiny_trajectories, write_tiny_results
 
@@ -101,6 +103,14 @@ def test_paths_and_targets_of_a_segment() -> None:
     ]
     assert is_inside(np.array([0.5, 0.0, 1.0]), np.array([0.5, 0.04, 1.0]), 0.05)
     assert not is_inside(np.array([0.5, 0.0, 1.0]), np.array([0.5, 0.06, 1.0]), 0.05)
+
+
+def test_the_viewer_reads_only_what_the_results_schema_promises() -> None:
+    from frontend.viewer import replay
+
+    assert {*replay._ARRAYS, "muscle_names"} <= set(SHARED_TRAJECTORIES)
+    # The trial outcomes it shows (load_outcomes) are pointing's.
+    assert {"episode", "trial", "hit", "movement_time_s"} <= set(task_entry("pointing").results.trial_columns)
 
 
 def test_stored_results_load_or_say_what_is_missing(tmp_path: Path) -> None:

@@ -1,11 +1,16 @@
-"""A results folder as `sim.evaluation` writes it, for a tiny scene: fast to load, with known values."""
+"""A results folder as `sim.evaluation` writes it, for a tiny scene: fast to load, with known values. Its files
+have the pointing task's columns and arrays, read from the results schema (`sim.results`) rather than restated."""
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
 import mujoco
 import numpy as np
+
+from sim.results import MODEL, TRAJECTORIES, TRIALS
+from sim.tasks import task_entry
 
 #: An arm of two links with one muscle across the elbow, a mocap target and an eye, named as `sim` names them.
 TINY_SCENE = """<mujoco model="tiny">
@@ -41,7 +46,7 @@ def tiny_trajectories() -> dict[str, np.ndarray]:
     steps = len(EPISODE)
     angles = np.linspace(0.0, 1.0, steps, dtype=np.float32)
     targets = np.where(TRIAL[:, None] == 0, [0.5, 0.1, 1.0], [0.5, -0.1, 1.1]).astype(np.float32)
-    return {
+    arrays = {
         "episode": EPISODE.astype(np.int32),
         "trial": TRIAL.astype(np.int32),
         "time_s": TIME_S.astype(np.float32),
@@ -55,12 +60,27 @@ def tiny_trajectories() -> dict[str, np.ndarray]:
         "joint_names": np.array(["shoulder", "elbow"]),
         "muscle_names": np.array(["BIC"]),
     }
+    assert set(arrays) == set(task_entry("pointing").results.trajectories)
+    return arrays
+
+
+#: Two trials of episode 0: a hit in 0.35 s and a miss, with the pointing columns the replay does not show zero.
+TRIALS_SHOWN = [{"episode": 0, "trial": 0, "hit": 1, "movement_time_s": 0.35},
+                {"episode": 0, "trial": 1, "hit": 0, "movement_time_s": 4.0}]  # fmt: skip
+
+
+def write_trials(path: Path) -> None:
+    columns = task_entry("pointing").results.trial_columns
+    with open(path, "w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=columns, restval=0)
+        writer.writeheader()
+        writer.writerows(TRIALS_SHOWN)
 
 
 def write_tiny_results(folder: Path) -> Path:
     """A results folder as `sim.evaluation` writes it, for the tiny scene."""
     folder.mkdir(parents=True, exist_ok=True)
-    mujoco.mj_saveModel(mujoco.MjModel.from_xml_string(TINY_SCENE), str(folder / "model.mjb"))
-    np.savez_compressed(folder / "trajectories.npz", **tiny_trajectories())
-    (folder / "trials.csv").write_text("episode,trial,hit,movement_time_s\n0,0,1,0.35\n0,1,0,4.0\n")
+    mujoco.mj_saveModel(mujoco.MjModel.from_xml_string(TINY_SCENE), str(folder / MODEL))
+    np.savez_compressed(folder / TRAJECTORIES, **tiny_trajectories())
+    write_trials(folder / TRIALS)
     return folder

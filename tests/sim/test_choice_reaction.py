@@ -13,7 +13,7 @@ from sim.body import landmarks
 from sim.config import PerceptionSettings
 from sim.env import SimUserEnv
 from sim.evaluation import evaluate
-from sim.tasks.choice_reaction.evaluation import TRIAL_COLUMNS
+from sim.tasks import task_entry
 from sim.tasks.choice_reaction.task import BUTTON_COLOURS, ChoiceReactionConfig, new_presses
 from tests.sim.helpers import random_rollout, shipped_observations, tiny_trained_run
 
@@ -194,7 +194,7 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
         assert (tmp_path / name).is_file(), name
     with open(tmp_path / "trials.csv") as file:
         rows = list(csv.DictReader(file))
-    assert tuple(rows[0]) == TRIAL_COLUMNS and len(rows) == 4
+    assert tuple(rows[0]) == task_entry("choice_reaction").results.trial_columns and len(rows) == 4
     for row in rows:
         assert row["colour"] == list(BUTTON_COLOURS)[int(row["stimulus"])]
         assert row["correct"] in ("0", "1") and 0 < float(row["trial_time_s"]) <= 0.5 + 1e-6

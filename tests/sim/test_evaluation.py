@@ -11,7 +11,7 @@ from sim.analysis import fit_fitts
 from sim.config import ConfigError, PerceptionSettings
 from sim.evaluation import evaluate, learning_curve
 from sim.monitor import EvaluationStopped, UnstableSimulation
-from sim.tasks.pointing.evaluation import TRIAL_COLUMNS
+from sim.tasks import task_entry
 from tests.sim.helpers import tiny_trained_run
 
 
@@ -24,7 +24,7 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
     summary = evaluate(briefly_trained, tmp_path, episodes=2, rate_hz=100, seed=7)
     with open(tmp_path / "trials.csv") as file:
         rows = list(csv.DictReader(file))
-    assert tuple(rows[0]) == TRIAL_COLUMNS
+    assert tuple(rows[0]) == task_entry("pointing").results.trial_columns
     assert len(rows) == 6 and {row["episode"] for row in rows} == {"0", "1"}
     for row in rows:
         assert row["hit"] in ("0", "1")

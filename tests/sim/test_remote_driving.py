@@ -14,7 +14,7 @@ from sim.body import landmarks
 from sim.config import PerceptionSettings
 from sim.env import SimUserEnv
 from sim.evaluation import evaluate
-from sim.tasks.remote_driving.evaluation import STEP_EXTRAS, TRIAL_COLUMNS
+from sim.tasks import task_entry
 from sim.tasks.remote_driving.task import RemoteDrivingConfig, car_acceleration, car_start, distance_reward
 from tests.sim.helpers import random_rollout, shipped_observations, tiny_trained_run
 
@@ -202,7 +202,8 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
         assert (tmp_path / name).is_file(), name
     with open(tmp_path / "trials.csv") as file:
         rows = list(csv.DictReader(file))
-    assert tuple(rows[0]) == TRIAL_COLUMNS and [row["episode"] for row in rows] == ["0", "1"]
+    schema = task_entry("remote_driving").results
+    assert tuple(rows[0]) == schema.trial_columns and [row["episode"] for row in rows] == ["0", "1"]
     for row in rows:
         assert row["parked_at_end"] in ("0", "1") and 0 <= float(row["parked_fraction"]) <= 1
         inside = abs(float(row["car_start_m"]) - float(row["box_m"])) <= 0.15  # the default box is 0.3 m long
@@ -212,7 +213,7 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
     assert steps == 2 * 21
     for key, width in [("qpos", 18), ("fingertip_m", 3), ("activation", 26), ("target_m", 3), ("knob_m", 3)]:
         assert trajectories[key].shape == (steps, width), key
-    for key in {*STEP_EXTRAS} - {"knob_m"}:
+    for key in {*schema.own_trajectories} - {"knob_m"}:
         assert trajectories[key].shape == (steps,), key
     # The car's joint is part of qpos, so a replay from qpos alone shows it moving.
     model = mujoco.MjModel.from_binary_path(str(tmp_path / "model.mjb"))

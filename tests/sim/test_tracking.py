@@ -13,7 +13,8 @@ from sim.body import landmarks
 from sim.config import PerceptionSettings, load_config
 from sim.env import SimUserEnv
 from sim.evaluation import evaluate
-from sim.tasks.tracking.evaluation import F_MAX_HZ, TRIAL_COLUMNS
+from sim.tasks import task_entry
+from sim.tasks.tracking.evaluation import F_MAX_HZ
 from sim.tasks.tracking.task import SineMixture, TrackingConfig
 from sim.training import Curriculum
 from tests.sim.helpers import CONFIGS, random_rollout, tiny_trained_run
@@ -144,7 +145,7 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
     assert not (tmp_path / "plots" / "movement_time.svg").exists()
     with open(tmp_path / "trials.csv") as file:
         rows = list(csv.DictReader(file))
-    assert tuple(rows[0]) == TRIAL_COLUMNS
+    assert tuple(rows[0]) == task_entry("tracking").results.trial_columns
     assert [float(row["f_max_hz"]) for row in rows] == list(F_MAX_HZ)
     for row in rows:
         assert 0 <= float(row["inside_fraction"]) <= 1 and float(row["mean_distance_m"]) > 0

@@ -12,13 +12,11 @@ from typing import Any
 import numpy as np
 import pytest
 
+from sim.tasks import task_entry
 from tests.worker.conftest import ROLLOUT_STEPS, TINY_TRAINING, Stack, training
 
-#: The columns `sim.evaluation` documents for trials.csv.
-TRIAL_COLUMNS = [
-    "episode", "trial", "start_x", "start_y", "start_z", "target_x", "target_y", "target_z", "distance_m",
-    "width_m", "movement_time_s", "trial_time_s", "hit", "end_x", "end_y", "end_z", "effort",
-]  # fmt: skip
+#: The columns of a pointing evaluation's trials.csv, as its results schema names them.
+TRIAL_COLUMNS = list(task_entry("pointing").results.trial_columns)
 TINY_EVALUATION = {"episodes": 2, "rate_hz": 20, "variant": "random"}
 
 

@@ -1,18 +1,11 @@
-"""Evaluating a choice-reaction user (paper §4.3.2).
+"""Evaluating a choice-reaction user (paper §4.3.2): a trial per stimulus, from its onset to a press or the
+timeout.
 
-Files, besides what every evaluation writes (:mod:`sim.evaluation`):
-
-- ``trials.csv``: one row per stimulus: ``episode, trial, stimulus`` (index of the button shown,
-  left to right), ``colour``, ``pressed`` (the button pressed; -1 for none), ``correct`` (0/1),
-  ``timed_out`` (0/1), ``reaction_time_s`` (stimulus onset to the press; empty without a press),
-  ``trial_time_s`` (onset to the end of the trial) and ``effort``;
-- ``trajectories.npz``: the shared keys (``target_m`` and ``target_radius_m`` are the face and radius
-  of the button to press) and per step ``stimulus``, ``pressed_button`` (-1 for none),
-  ``button_force_n`` and ``button_depth_m`` (one column per button);
-- ``summary.json``: accuracy (correct presses over stimuli, ``success_rate``), wrong presses,
-  timeouts, reaction times of the correct presses (mean and by button), and the episode time
-  (mean and standard deviation, the paper's 3.94 ± 0.91 s);
-- ``plots/reaction_times``: histogram of the correct presses' reaction times, one colour per button.
+Besides what every evaluation writes (:mod:`sim.evaluation`; the columns and keys with a line each are in
+``results.json``): ``trials.csv`` has a row per stimulus; ``summary.json`` the accuracy (correct presses over
+stimuli, ``success_rate``), wrong presses, timeouts, the reaction times of the correct presses (mean and by
+button) and the episode time (mean and standard deviation, the paper's 3.94 ± 0.91 s); ``plots/reaction_times``
+a histogram of the correct presses' reaction times, one colour per button.
 """
 
 from __future__ import annotations
@@ -21,26 +14,17 @@ from typing import Any
 
 import numpy as np
 
-from sim.evaluation import EvaluationRun, StepRecorder, TaskResults, effort_summary, mean_or_none
-from sim.tasks.choice_reaction import TASK
+from sim.evaluation import EvaluationRun, TaskResults, effort_summary, mean_or_none
 from sim.tasks.choice_reaction.plots import plot_reaction_times
 from sim.tasks.choice_reaction.task import BUTTON_COLOURS, ChoiceReactionTask
 
-TRIAL_COLUMNS = (
-    "episode", "trial", "stimulus", "colour", "pressed", "correct", "timed_out", "reaction_time_s", "trial_time_s",
-    "effort",
-)  # fmt: skip
-
 
 def run_episodes(run: EvaluationRun) -> TaskResults:
-    env, events = run.env, TASK.trial_events
+    env, events = run.env, run.task.trial_events
     task = env.task
     assert isinstance(task, ChoiceReactionTask)
     colours = list(BUTTON_COLOURS)
-    log = StepRecorder(
-        env, extra_keys=("stimulus", "pressed_button", "button_force_n", "button_depth_m"),
-        integer_keys=("stimulus", "pressed_button"),
-    )  # fmt: skip
+    log = run.step_recorder(integer_keys=("stimulus", "pressed_button"))
     rows: list[dict[str, Any]] = []
     episode_times: list[float] = []
     for episode in range(run.episodes):
@@ -108,4 +92,4 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
             + f", episode time {np.mean(episode_times):.2f} s"
         ),
     }
-    return TaskResults(TRIAL_COLUMNS, rows, log, run.episodes, summary)
+    return TaskResults(rows, log, run.episodes, summary)

@@ -1,16 +1,12 @@
-"""Evaluating a pointing user (paper §4.2). Files, besides what every evaluation writes (:mod:`sim.evaluation`):
+"""Evaluating a pointing user (paper §4.2): a trial per target, from its appearance to a hit or the timeout.
 
-- ``trials.csv``: one row per trial (the time between two target appearances): ``episode, trial,
-  start_x/y/z`` (fingertip when the target appeared), ``target_x/y/z``, ``distance_m`` (start to
-  target centre), ``width_m`` (target diameter), ``movement_time_s`` (appearance until the
-  fingertip entered the target for the dwell that hit it; the timeout for a miss),
-  ``trial_time_s`` (appearance until hit or timeout), ``hit`` (0/1), ``end_x/y/z`` (fingertip
-  when the trial ended) and ``effort`` (summed neural effort);
-- ``trajectories.npz``: the shared keys only (``target_m`` and ``target_radius_m`` are the current target's);
-- ``summary.json``: success rate, trial and movement times, Fitts fit (``fitts``: all hit trials, the paper's
-  method; ``fitts_between_targets``: without each episode's first trial, which starts from the resting arm, as
-  ISO sequences do), effective throughput, effort, the joint angles' spread and the minimum-jerk comparison;
-- ``plots/``: ``fitts``, ``projected_by_width`` and ``min_jerk`` (and the report's ``movement_time``).
+Besides what every evaluation writes (:mod:`sim.evaluation`; the columns and keys with a line each are in
+``results.json``): ``trials.csv`` has a row per trial; ``trajectories.npz`` only the shared arrays (``target_m``
+and ``target_radius_m`` are the current target's); ``summary.json`` has the success rate, trial and movement
+times, the Fitts fit (``fitts``: all hit trials, the paper's method; ``fitts_between_targets``: without each
+episode's first trial, which starts from the resting arm, as ISO sequences do), the effective throughput, the
+joint angles' spread and the minimum-jerk comparison; ``plots/`` has ``fitts``, ``projected_by_width`` and
+``min_jerk`` (and the report adds ``movement_time``).
 """
 
 from __future__ import annotations
@@ -25,13 +21,7 @@ from sim import analysis
 from sim.body import INDEPENDENT_JOINTS
 from sim.env import SimUserEnv
 from sim.evaluation import EvaluationRun, StepRecorder, TaskResults, effort_summary, mean_or_none
-from sim.tasks.pointing import TASK
 from sim.tasks.pointing.plots import plot_fitts, plot_min_jerk, plot_projected_by_width
-
-TRIAL_COLUMNS = (
-    "episode", "trial", "start_x", "start_y", "start_z", "target_x", "target_y", "target_z", "distance_m",
-    "width_m", "movement_time_s", "trial_time_s", "hit", "end_x", "end_y", "end_z", "effort",
-)  # fmt: skip
 
 
 @dataclass
@@ -70,8 +60,8 @@ def _trial_row(env: SimUserEnv, recorder: StepRecorder, trial: _Trial, time_s: f
 def run_episodes(run: EvaluationRun) -> TaskResults:
     """A trial per target; the step that ends one is recorded twice, as the last of its trial and the first of the
     next, whose target appears then."""
-    env, events = run.env, TASK.trial_events
-    recorder = StepRecorder(env)
+    env, events = run.env, run.task.trial_events
+    recorder = run.step_recorder()
     rows: list[dict[str, Any]] = []
 
     def record(trial: _Trial, time_s: float) -> None:
@@ -106,7 +96,7 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
         "effort": effort_summary(rows, run.steps, "trial"),
         **_analyse(rows, recorder, run.plots_dir),
     }
-    return TaskResults(TRIAL_COLUMNS, rows, recorder, run.episodes, summary)
+    return TaskResults(rows, recorder, run.episodes, summary)
 
 
 def _trial_table(rows: list[dict[str, Any]]) -> analysis.TrialTable:

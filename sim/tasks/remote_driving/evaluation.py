@@ -1,22 +1,11 @@
-"""Evaluating a remote-driving user (paper §4.3.3, Fig. 8).
+"""Evaluating a remote-driving user (paper §4.3.3, Fig. 8): one trial per episode.
 
-Files, besides what every evaluation writes (:mod:`sim.evaluation`):
-
-- ``trials.csv``: one row per episode: ``episode, car_start_m, box_m`` (positions along the track,
-  the user's right positive), ``started_in_box`` (0/1: the car starts inside the box, so a user
-  that never touches the stick ends parked), ``first_touch_s`` (the fingertip first touched the stick; empty if
-  never), ``time_to_park_s`` (the car first stood parked in the box; empty if never),
-  ``parked_at_end`` (0/1), ``parked_fraction`` (of the episode's steps), ``final_car_box_distance_m``
-  and ``effort``;
-- ``trajectories.npz``: the shared keys (``target_m`` and ``target_radius_m`` are the box's centre
-  and half length; ``trial`` is 0) and per step ``knob_m``, ``stick_tilt_rad``, ``car_position_m``,
-  ``car_velocity_m_per_s``, ``box_position_m``, ``fingertip_stick_distance_m``,
-  ``car_box_distance_m`` and ``parked`` (0/1);
-- ``summary.json``: the fraction of episodes that end parked (``success_rate``), the same over the
-  episodes whose car starts outside the box (``parked_at_end_rate_started_outside``: what the
-  user drove), time to first touch and to park, the parked fraction of time;
-- ``plots/remote_driving_distances``: fingertip-to-knob and car-to-box distance against time, mean
-  and range over the episodes, the box's half length dashed (Fig. 8).
+Besides what every evaluation writes (:mod:`sim.evaluation`; the columns and keys with a line each are in
+``results.json``): ``trials.csv`` has a row per episode; ``summary.json`` the fraction of episodes that end
+parked (``success_rate``), the same over the episodes whose car starts outside the box
+(``parked_at_end_rate_started_outside``: what the user drove; a third start inside it), the times to the first
+touch and to park, and the parked fraction of time; ``plots/remote_driving_distances`` the fingertip-to-knob and
+car-to-box distances against time, mean and range over the episodes, the box's half length dashed (Fig. 8).
 """
 
 from __future__ import annotations
@@ -25,18 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from sim.evaluation import EvaluationRun, StepRecorder, TaskResults, effort_summary, mean_or_none
+from sim.evaluation import EvaluationRun, TaskResults, effort_summary, mean_or_none
 from sim.tasks.remote_driving.plots import plot_distances
 from sim.tasks.remote_driving.task import RemoteDrivingTask
-
-TRIAL_COLUMNS = (
-    "episode", "car_start_m", "box_m", "started_in_box", "first_touch_s", "time_to_park_s", "parked_at_end",
-    "parked_fraction", "final_car_box_distance_m", "effort",
-)  # fmt: skip
-STEP_EXTRAS = (
-    "knob_m", "stick_tilt_rad", "car_position_m", "car_velocity_m_per_s", "box_position_m",
-    "fingertip_stick_distance_m", "car_box_distance_m", "parked",
-)  # fmt: skip
 
 
 def run_episodes(run: EvaluationRun) -> TaskResults:
@@ -44,7 +24,7 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
     task = env.task
     assert isinstance(task, RemoteDrivingTask)
     half_box = task.config.target_length_m / 2
-    log = StepRecorder(env, extra_keys=STEP_EXTRAS, integer_keys=("parked",))
+    log = run.step_recorder(integer_keys=("parked",))
     rows: list[dict[str, Any]] = []
     for episode in range(episodes):
         first_touch = first_parked = None
@@ -132,4 +112,4 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
             + ("never parked" if mean_park is None else f"time to park {mean_park:.2f} s")
         ),
     }
-    return TaskResults(TRIAL_COLUMNS, rows, log, episodes, summary)
+    return TaskResults(rows, log, episodes, summary)

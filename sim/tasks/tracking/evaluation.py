@@ -2,18 +2,11 @@
 
 The user tracks targets whose highest frequency ``f_max`` is each of :data:`F_MAX_HZ` in turn
 (1 Hz lies beyond the training range); ``episodes`` are split evenly over them, so 40 gives the
-paper's 10 per frequency. Files, besides what every evaluation writes (:mod:`sim.evaluation`):
-
-- ``trials.csv``: one row per episode: ``episode, f_max_hz, mean_distance_m`` (fingertip to target
-  centre, over the episode), ``final_distance_m``, ``first_inside_s`` (when the fingertip first
-  entered the target; empty if never), ``inside_fraction`` (of the episode's steps),
-  ``inside_fraction_after_entry`` (of the steps from the first entry on) and ``effort``;
-- ``trajectories.npz``: the shared keys (``trial`` is the index of ``f_max`` in :data:`F_MAX_HZ`) and
-  ``f_max_hz`` and ``distance_to_centre_m`` per step;
-- ``summary.json``: per ``f_max`` and overall, mean distance and the fraction of time inside the target;
-  ``success_rate`` is that fraction over all episodes;
-- ``plots/tracking_distance``: distance to the target centre against time on a log axis, the mean of
-  each ``f_max`` as a line and its range as a band, the target radius dashed (Fig. 7).
+paper's 10 per frequency. Besides what every evaluation writes (:mod:`sim.evaluation`; the columns and
+keys with a line each are in ``results.json``): ``trials.csv`` has a row per episode; ``summary.json`` the
+mean distance and the fraction of time inside the target per ``f_max`` and overall (``success_rate`` is that
+fraction over all episodes); ``plots/tracking_distance`` the distance to the target centre against time on a
+log axis, the mean of each ``f_max`` as a line and its range as a band, the target radius dashed (Fig. 7).
 """
 
 from __future__ import annotations
@@ -23,17 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from sim.evaluation import EvaluationRun, StepRecorder, TaskResults, effort_summary, mean_or_none
+from sim.evaluation import EvaluationRun, TaskResults, effort_summary, mean_or_none
 from sim.tasks.tracking.plots import plot_distance
 from sim.tasks.tracking.task import TrackingTask
 
 F_MAX_HZ = (0.05, 0.25, 0.5, 1.0)
 """Highest target frequencies evaluated (paper Fig. 7)."""
-
-TRIAL_COLUMNS = (
-    "episode", "f_max_hz", "mean_distance_m", "final_distance_m", "first_inside_s", "inside_fraction",
-    "inside_fraction_after_entry", "effort",
-)  # fmt: skip
 
 
 def run_episodes(run: EvaluationRun) -> TaskResults:
@@ -43,7 +31,7 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
     task = env.task
     assert isinstance(task, TrackingTask)
     radius = task.target_radius_m
-    log = StepRecorder(env, extra_keys=("f_max_hz", "distance_to_centre_m"))
+    log = run.step_recorder()
     rows: list[dict[str, Any]] = []
     episode = 0
     for level, f_max in enumerate(F_MAX_HZ):
@@ -107,4 +95,4 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
             f"mean distance to its centre {mean_distance:.3f} m"
         ),
     }
-    return TaskResults(TRIAL_COLUMNS, rows, log, len(rows), summary)
+    return TaskResults(rows, log, len(rows), summary)
