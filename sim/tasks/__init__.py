@@ -2,7 +2,10 @@
 package named in ``SIMUSER_TASK_PACKAGES``, see :mod:`sim.registration`), whose ``__init__`` declares it as
 ``TASK = TaskEntry(...)``.
 
-A task folder holds ``__init__.py`` (the declaration) and ``task.py`` (its config dataclass and task class).
+A task folder holds ``__init__.py`` (the declaration), ``task.py`` (its config dataclass and task class),
+``evaluation.py`` (its episodes, trial rows and summary, run by :func:`sim.evaluation.evaluate`),
+``results.json`` (its files' columns and keys, :mod:`sim.results`) and, when it draws figures of its own,
+``plots.py``. Adding a task touches its folder, its tests and its shipped user, nothing else.
 """
 
 from __future__ import annotations
