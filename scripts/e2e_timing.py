@@ -25,7 +25,7 @@ import httpx
 from local_stack import REPO_ROOT, free_port, running, running_server, stack_env
 
 SHIPPED_PREFIX = "shipped:"
-#: Where shipped users live, each with its final policy (as `sim.evaluation.shipped_users` reads them).
+#: Where shipped users live, each with its final policy (as `sim.user.shipped_users` reads them).
 SHIPPED_USERS_DIR = REPO_ROOT / "sim" / "users"
 SHIPPED_POLICY = "policy.zip"
 POLL_INTERVAL_S = 0.5

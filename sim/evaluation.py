@@ -189,7 +189,7 @@ def mean_or_none(values: Sequence[float]) -> float | None:
     return float(np.mean(values)) if len(values) else None
 
 
-def _variants(entry: TaskEntry) -> bool:
+def _has_variants(entry: TaskEntry) -> bool:
     return "variant" in {f.name for f in dataclasses.fields(entry.config_class)}
 
 
@@ -218,8 +218,8 @@ def _run(
     entry = task_entry(user.config.task)
     params = {**user.config.task_params, **(task_params or {})}
     if variant is not None:
-        if not _variants(entry):
-            with_variants = ", ".join(name for name, task in TASKS.items() if _variants(task))
+        if not _has_variants(entry):
+            with_variants = ", ".join(name for name, task in TASKS.items() if _has_variants(task))
             raise ConfigError(f"task variants exist for {with_variants} only, not for {entry.name!r}")
         params["variant"] = variant
     evaluation = task_evaluation(entry)
@@ -267,7 +267,7 @@ def evaluate(
         "task": loaded.config.task,
         "episodes": results.episodes,
         "rate_hz": rate_hz,
-        **({"variant": config.variant} if _variants(entry) else {}),
+        **({"variant": config.variant} if _has_variants(entry) else {}),
         "seed": seed,
         "task_params": _shown_task_params(config),
         **results.summary,
