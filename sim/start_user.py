@@ -70,7 +70,7 @@ def committed_user(commit: str, folder: str, repository: Path = CHECKOUT) -> Pat
 
 
 def _named_user(source: str) -> Path | None:
-    from sim.evaluation import SHIPPED_USERS  # evaluation imports training, which imports this module
+    from sim.user import SHIPPED_USERS  # here: sim.user loads stable-baselines3, and only this lookup needs it
 
     for folder in (Path(source), SHIPPED_USERS / source):
         if folder.is_dir():

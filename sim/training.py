@@ -44,13 +44,13 @@ from sim.config import ConfigError, RunConfig, dump_config
 from sim.env import SimUserEnv
 from sim.files import write_atomic
 from sim.start_user import resolve_start_user
+from sim.tasks import task_entry
+from sim.tasks.base import TrialEvents
 from sim.transfer import initialise_from
+from sim.user import CHECKPOINTS, FINAL_NORMALIZATION, FINAL_POLICY, latest_checkpoint
 from sim.vec_env import BatchVecEnv
 
-CHECKPOINTS = "checkpoints"
 METRICS = "metrics.jsonl"
-FINAL_POLICY = "policy.zip"
-FINAL_NORMALIZATION = "vecnormalize.pkl"
 
 
 # -- environments ----------------------------------------------------------------------------
@@ -221,12 +221,13 @@ class CurriculumCallback(BaseCallback):
 class EpisodeStatsCallback(BaseCallback):
     """Return, length and success rate of every finished episode, for whichever callback reports them.
 
-    An episode's success rate is its hits over its trials, counted from the task's trial events in ``info``:
-    a trial ends with a hit, a timeout or (choice reaction) a press of the wrong button.
+    An episode's success rate is its successes over its trials, counted from the events ``info`` holds that the
+    task declares as its trial events (pointing: a hit, or a timeout).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, trial_events: TrialEvents) -> None:
         super().__init__()
+        self.trial_events = trial_events
         self.returns: list[float] = []
         self.lengths: list[int] = []
         self.success_rates: list[float] = []
@@ -238,8 +239,8 @@ class EpisodeStatsCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         for index, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
-            self._hits[index] += bool(info.get("hit"))
-            self._trials[index] += bool(info.get("hit") or info.get("timeout") or info.get("wrong_press"))
+            self._hits[index] += self.trial_events.succeeded(info)
+            self._trials[index] += self.trial_events.ended(info)
             if done:
                 if "episode" in info:
                     self.returns.append(float(info["episode"]["r"]))
@@ -362,11 +363,6 @@ def save_checkpoint(model: BaseAlgorithm, run_dir: Path) -> Path:
     return path
 
 
-def latest_checkpoint(run_dir: Path) -> tuple[int, Path] | None:
-    found = [(int(p.stem.split("_")[1]), p) for p in (run_dir / CHECKPOINTS).glob("step_*.zip")]
-    return max(found) if found else None
-
-
 # -- the run ---------------------------------------------------------------------------------
 def library_versions() -> dict[str, str]:
     versions = {"python": platform.python_version()}
@@ -455,7 +451,7 @@ def train(
         if config.training.init_from:
             initialise_from(model, env, config.training.init_from, config.training.init_partial, init_folder)
     curriculum = CurriculumCallback(Curriculum(config.curriculum))
-    episodes = EpisodeStatsCallback()
+    episodes = EpisodeStatsCallback(task_entry(config.task).trial_events)
     stopper = StopCallback(stop or threading.Event())
     metrics = MetricsCallback(run_dir, config.training.total_steps, list(hooks or []), episodes, curriculum)
     checkpoints = CheckpointCallback(run_dir, config.training.checkpoint_every_steps)

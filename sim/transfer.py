@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import copy
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import torch
@@ -18,9 +18,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from sim.config import ConfigError
 from sim.perception import TargetPerception
-
-if TYPE_CHECKING:
-    from sim.evaluation import User
+from sim.user import User, load_user
 
 #: An observation whose running variance in the source user stayed below this was constant there
 #: (e.g. the tracking target's radius): the source's weights on it never mattered.
@@ -32,9 +30,6 @@ def initialise_from(
 ) -> None:
     """Copy a trained user's policy weights and observation statistics into a fresh model: the user
     ``source`` names, found in ``folder`` when the caller resolved the name itself."""
-    # Here rather than at the top: sim.evaluation imports sim.training, which imports this module.
-    from sim.evaluation import load_user
-
     user = load_user(folder or source)
     if partial:
         _transfer(model, env, user, source)

@@ -7,10 +7,10 @@ import pytest
 
 from sim import cli
 from sim.config import config_chain, dump_config, effective_mapping, load_config
-from sim.evaluation import SHIPPED_USERS, shipped_users
 from sim.provenance import PROVENANCE, check_shipped, metrics_summary, write_run_provenance
 from sim.start_user import sha256_file
 from sim.training import TrainResult
+from sim.user import SHIPPED_USERS, shipped_users
 from tests.sim.helpers import REPOSITORY
 
 

@@ -11,8 +11,9 @@ import torch
 from stable_baselines3 import PPO
 
 from sim.config import ConfigError, CurriculumPoint, PerceptionSettings, PPOSettings, RunConfig, TrainingSettings
-from sim.evaluation import load_user
-from sim.training import Curriculum, EpisodeStatsCallback, latest_checkpoint, make_env, train
+from sim.tasks.base import TrialEvents
+from sim.training import Curriculum, EpisodeStatsCallback, make_env, train
+from sim.user import latest_checkpoint, load_user
 
 ROLLOUT = 2 * 64  # n_envs * n_steps below
 
@@ -41,7 +42,7 @@ def test_curriculum_interpolates_numbers_and_holds_at_the_ends():
 
 
 def test_episode_statistics_count_trials_from_the_task_events():
-    episodes = EpisodeStatsCallback()
+    episodes = EpisodeStatsCallback(TrialEvents(success=("hit",), failure=("timeout", "wrong_press")))
     episodes.init_callback(SimpleNamespace(get_env=lambda: SimpleNamespace(num_envs=2), logger=None, num_timesteps=0))
     episodes.on_training_start({}, {})
     steps = [
