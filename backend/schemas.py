@@ -135,8 +135,14 @@ class EvaluateTaskIn(BaseModel):
         examples=["shipped:pointing"],
     )
     episodes: int = Field(default=100, ge=1, le=1000, description="Deterministic episodes to run.")
-    rate_hz: float = Field(
-        default=100.0, ge=20, le=500, description="Policy (control) rate during the evaluation, in Hz."
+    rate_hz: float | None = Field(
+        default=None,
+        ge=20,
+        le=500,
+        description=(
+            "Policy (control) rate during the evaluation, in Hz. Unset: the rate the user was trained at, the one "
+            "its policy acts as trained at."
+        ),
     )
     variant: Annotated[str, Field(max_length=64)] | None = Field(
         default=None,

@@ -171,7 +171,7 @@ def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = 
     evaluate = commands.add_parser("evaluate", help="evaluate a trained user; writes trials, trajectories, summary")
     evaluate.add_argument("user", help="a run folder or the name of a shipped user (e.g. pointing)")
     evaluate.add_argument("--episodes", type=int, default=100, help="episodes to run (default 100)")
-    evaluate.add_argument("--rate-hz", type=float, default=100.0, help="policy rate in Hz (default 100)")
+    evaluate.add_argument("--rate-hz", type=float, help="policy rate in Hz (default: the rate the user was trained at)")
     evaluate.add_argument("--task-variant", choices=["random", "iso", "device"],
                           help="task variant (default: as trained; 'device' with --device)")  # fmt: skip
     evaluate.add_argument(
@@ -190,7 +190,7 @@ def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = 
     curve = commands.add_parser("curve", help="success rate of every checkpoint of a run (writes curve.csv)")
     curve.add_argument("run_dir", metavar="RUN", help="a run folder")
     curve.add_argument("--episodes", type=int, default=10, help="episodes per checkpoint (default 10)")
-    curve.add_argument("--rate-hz", type=float, default=100.0, help="policy rate (default 100)")
+    curve.add_argument("--rate-hz", type=float, help="policy rate in Hz (default: the rate the user was trained at)")
     curve.set_defaults(run=_curve)
 
     provenance = commands.add_parser("provenance", help="check the shipped users' provenance.json (or --write it)")

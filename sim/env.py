@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import math
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
@@ -79,7 +81,8 @@ class SimUserEnv(gym.Env):
             is ``"eye"`` or ``"fingertip"``.
         stateful: include the task's stateful information (if it has any).
         control: control mode, effort weight and motor noise.
-        action_rate_hz: policy rate (uitb trains at 20 Hz, its config's rate; evaluations default to 100 Hz).
+        action_rate_hz: policy rate (uitb trains at 20 Hz, its config's rate; evaluations default to the rate a
+            user was trained at).
         body: arm build options.
         eye: eye camera placement.
         initial_qpos_noise_rad: uniform noise on the five joint angles at reset.
@@ -122,6 +125,7 @@ class SimUserEnv(gym.Env):
         if self.substeps < 1:
             raise ValueError(f"action_rate_hz {action_rate_hz} is faster than the physics ({1 / timestep:.0f} Hz)")
         self.control_period_s = self.substeps * timestep
+        self._sampler: tuple[Callable[[float], None], int] | None = None
         self.physics: Physics = DataPhysics(self.model)
 
         body_landmarks = landmarks(body)
@@ -214,9 +218,28 @@ class SimUserEnv(gym.Env):
         info.update(effort=effort, effort_cost=effort_cost, **outcome.events)
         return self._observe(), float(reward), outcome.terminated, outcome.truncated, info
 
+    def sample_physics(self, callback: Callable[[float], None] | None, interval_s: float = 0.01) -> None:
+        """Have :meth:`step` call ``callback(elapsed_s)`` every ``interval_s`` (whole physics steps, at most that
+        long) inside a control step, before its end; ``elapsed_s`` is the time since the step began. The physics
+        runs as without it, so recording at a finer rate than the policy's changes nothing; ``None`` stops it."""
+        if callback is None:
+            self._sampler = None
+            return
+        every = math.floor(interval_s / self.model.opt.timestep + 1e-9)
+        if every < 1:
+            raise ValueError(f"interval_s {interval_s} is shorter than a physics step ({self.model.opt.timestep} s)")
+        self._sampler = (callback, every)
+
     def step(self, action: np.ndarray):
         effort = self.apply_action(action)
-        self.physics.step(self.substeps)
+        done = 0
+        if self._sampler is not None:
+            callback, every = self._sampler
+            while done + every < self.substeps:
+                self.physics.step(every)
+                done += every
+                callback(done * self.model.opt.timestep)
+        self.physics.step(self.substeps - done)
         return self.finish_step(effort)
 
     def update_task_config(self, **changes: Any) -> None:

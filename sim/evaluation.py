@@ -6,17 +6,18 @@ figures and plots) and writes into ``out_dir`` (the names are :mod:`sim.results`
 written down, a line on each column and key, in ``sim/results.json`` and the task's ``results.json``):
 
 - ``trials.csv``: one row per trial, with the task's columns;
-- ``trajectories.npz``: per control step ``episode, trial, time_s, qpos`` (the whole model's, for replay),
+- ``trajectories.npz``: per sample ``episode, trial, time_s, qpos`` (the whole model's, for replay),
   ``joint_angles_rad`` (the 5 DoF), ``fingertip_m``, ``fingertip_velocity_m_per_s``, ``activation`` (26
   muscles), ``target_m``, ``target_radius_m``, plus the task's own keys, and ``joint_names`` and
-  ``muscle_names``;
+  ``muscle_names``; a sample after the reset and each control step, and inside the steps of a policy slower
+  than 100 Hz every :data:`SAMPLE_INTERVAL_S` (:class:`StepRecorder`);
 - ``model.mjb``: the compiled scene (arm, task objects, device) as built, before the first episode changed it
   (tasks resize targets at reset), for replay: the same scene gives the same bytes;
 - ``summary.json``: ``warnings`` first when MuJoCo warned (:mod:`sim.monitor`: episodes affected, each warning
   kind with its count and the joints it names, and a sentence for the designer), the user, task, episodes,
-  rate, variant (for a task with variants), seed and the task parameters the episodes ran with (a device by its
-  file name), the task's figures (always ``trials``, ``success_rate`` and ``effort``), then the user's config
-  and the library versions;
+  policy rate (by default the training rate) and training rate, variant (for a task with variants), seed and
+  the task parameters the episodes ran with (a device by its file name), the task's figures (always
+  ``trials``, ``success_rate`` and ``effort``), then the user's config and the library versions;
 - ``plots/`` with the task's figures, and ``report.html`` / ``report.pdf`` (:mod:`sim.report`).
 
 An episode in which the simulation became unstable ends there; once more than half of the episodes were
@@ -64,22 +65,96 @@ EpisodeProgress = Callable[[int, int], None]
 """Called with (episodes done, episodes in all) after each evaluation episode."""
 
 
-class StepRecorder:
-    """The per-step arrays of ``trajectories.npz``: the shared keys and the task's ``extra_keys``."""
+SAMPLE_INTERVAL_S = 0.01
+"""Longest time between two samples of ``trajectories.npz``: a policy slower than 100 Hz is sampled inside its
+control steps too, so replays, projections and minimum-jerk comparisons stay smooth."""
 
-    def __init__(self, env: SimUserEnv, extra_keys: Sequence[str] = (), integer_keys: Sequence[str] = ()):
+Following = Callable[[], dict[str, Any]]
+"""A task's own trajectory keys that follow the physics (distances, button depths), read at every sample."""
+
+
+@dataclass(frozen=True)
+class _StepLabels:
+    """What the samples inside a control step carry besides the physics: the step in progress's."""
+
+    episode: int
+    trial: int
+    started_s: float
+    target_m: np.ndarray
+    target_radius_m: float
+    extras: dict[str, Any]
+
+
+class StepRecorder:
+    """The samples of ``trajectories.npz``: the shared keys and the task's ``extra_keys``.
+
+    A task records after the reset and after each control step (:meth:`record`); the recorder also samples the
+    physics inside each control step, every :data:`SAMPLE_INTERVAL_S` at most (nothing more at 100 Hz or faster).
+    Those samples carry the episode, trial, target and the task's held keys of the step in progress (the last
+    record's unless the task says otherwise with :meth:`next_step`), the keys ``following`` gives as they are
+    then, and their own time.
+    """
+
+    def __init__(
+        self,
+        env: SimUserEnv,
+        extra_keys: Sequence[str] = (),
+        integer_keys: Sequence[str] = (),
+        following: Following | None = None,
+    ):
         model = env.model
         self.env = env
         self._joints = [model.joint(BODY_PREFIX + joint_name(name)).qposadr[0] for name in INDEPENDENT_JOINTS]
         self._integer = (*_INTEGER_KEYS, *integer_keys)
         self.steps: dict[str, list] = {key: [] for key in (*STEP_KEYS, *extra_keys)}
         self._velocity = np.zeros(6)
+        self._following = following
+        self._labels: _StepLabels | None = None
+        env.sample_physics(self._sample_inside_step, SAMPLE_INTERVAL_S)
 
     def fingertip_position(self) -> np.ndarray:
         return self.env.data.site_xpos[self.env._fingertip].copy()
 
     def record(
         self, episode: int, trial: int, time_s: float, target_m: np.ndarray, target_radius_m: float, **extras: Any
+    ) -> None:
+        """A sample at a control step (or the reset) at ``time_s``; the next step's samples carry its labels."""
+        self.next_step(episode, trial, target_m, target_radius_m, started_s=time_s, **extras)
+        self._sample(episode, trial, time_s, target_m, target_radius_m, extras)
+
+    def next_step(
+        self,
+        episode: int,
+        trial: int,
+        target_m: np.ndarray,
+        target_radius_m: float,
+        *,
+        started_s: float | None = None,
+        **extras: Any,
+    ) -> None:
+        """What the samples inside the next control step carry, when the step starts a trial the last record did
+        not (``started_s``: when the step starts, by default the last record's time)."""
+        if started_s is None:
+            if self._labels is None:
+                raise ValueError("record the reset before the steps of an episode")
+            started_s = self._labels.started_s
+        self._labels = _StepLabels(episode, trial, started_s, np.array(target_m, dtype=float), target_radius_m, extras)
+
+    def _sample_inside_step(self, elapsed_s: float) -> None:
+        labels = self._labels
+        if labels is None:
+            raise ValueError("record the reset before the steps of an episode")
+        self._sample(labels.episode, labels.trial, labels.started_s + elapsed_s, labels.target_m,
+                     labels.target_radius_m, labels.extras)  # fmt: skip
+
+    def _sample(
+        self,
+        episode: int,
+        trial: int,
+        time_s: float,
+        target_m: np.ndarray,
+        target_radius_m: float,
+        extras: dict[str, Any],
     ) -> None:
         env, data = self.env, self.env.data
         mujoco.mj_objectVelocity(env.model, data, mujoco.mjtObj.mjOBJ_SITE, env._fingertip, self._velocity, 0)
@@ -88,6 +163,7 @@ class StepRecorder:
             "joint_angles_rad": data.qpos[self._joints].copy(), "fingertip_m": self.fingertip_position(),
             "fingertip_velocity_m_per_s": self._velocity[3:].copy(), "activation": data.act[env._act].copy(),
             "target_m": np.array(target_m, dtype=float), "target_radius_m": target_radius_m, **extras,
+            **(self._following() if self._following is not None else {}),
         }  # fmt: skip
         if values.keys() != self.steps.keys():
             raise ValueError(f"the step recorder needs exactly {sorted(self.steps)}; got {sorted(values)}")
@@ -139,10 +215,10 @@ class EvaluationRun:
             yield steps * env.control_period_s, info
         self.monitor.end_episode()
 
-    def step_recorder(self, integer_keys: Sequence[str] = ()) -> StepRecorder:
+    def step_recorder(self, integer_keys: Sequence[str] = (), following: Following | None = None) -> StepRecorder:
         """A recorder of the shared arrays and the task's own (its ``results.json``); ``integer_keys`` of those
-        are stored as integers."""
-        return StepRecorder(self.env, tuple(self.task.results.own_trajectories), integer_keys)
+        are stored as integers, ``following`` reads those that follow the physics at every sample."""
+        return StepRecorder(self.env, tuple(self.task.results.own_trajectories), integer_keys, following)
 
     def episode_done(self, done: int, total: int) -> None:
         if self.progress is not None:
@@ -207,7 +283,7 @@ def _run(
     user: User,
     *,
     episodes: int,
-    rate_hz: float,
+    rate_hz: float | None,
     variant: str | None,
     seed: int,
     task_params: dict[str, Any] | None,
@@ -240,7 +316,7 @@ def evaluate(
     out_dir: Path,
     *,
     episodes: int = 100,
-    rate_hz: float = 100.0,
+    rate_hz: float | None = None,
     variant: str | None = None,
     seed: int = 0,
     task_params: dict[str, Any] | None = None,
@@ -250,7 +326,8 @@ def evaluate(
 ) -> dict[str, Any]:
     """Run ``episodes`` deterministic episodes and write the files described in the module docstring.
 
-    ``task_params`` override the task parameters the user was trained with (a device and its
+    ``rate_hz`` is the policy's rate, by default the one the user was trained at (a policy acts as trained
+    only at that rate); ``task_params`` override the task parameters the user was trained with (a device and its
     targets, for instance); ``device_preview`` is a PNG of the device, shown in the reports;
     ``progress`` is called with (episodes done, episodes in all) after each episode. Setting
     ``stop`` ends the evaluation at the next step with :class:`sim.monitor.EvaluationStopped`.
@@ -258,6 +335,7 @@ def evaluate(
     if episodes < 1:
         raise ConfigError("episodes must be at least 1")
     loaded = load_user(user)
+    rate_hz = loaded.config.action_rate_hz if rate_hz is None else rate_hz
     evaluated = _run(loaded, episodes=episodes, rate_hz=rate_hz, variant=variant, seed=seed, task_params=task_params,
                      progress=progress, stop=stop, plots_dir=out_dir / PLOTS)  # fmt: skip
     results, config, entry = evaluated.results, evaluated.task_config, task_entry(loaded.config.task)
@@ -267,6 +345,7 @@ def evaluate(
         "task": loaded.config.task,
         "episodes": results.episodes,
         "rate_hz": rate_hz,
+        "trained_rate_hz": loaded.config.action_rate_hz,
         **({"variant": config.variant} if _has_variants(entry) else {}),
         "seed": seed,
         "task_params": _shown_task_params(config),
@@ -340,10 +419,11 @@ class CurvePoint:
 
 
 def learning_curve(
-    run_dir: Path, *, episodes: int = 10, rate_hz: float = 100.0, seed: int = 10_000
+    run_dir: Path, *, episodes: int = 10, rate_hz: float | None = None, seed: int = 10_000
 ) -> list[CurvePoint]:
     """Success rate of every checkpoint of a run on the task as configured (without the curriculum),
-    against training steps and wall time. Written to ``run_dir/curve.csv``."""
+    against training steps and wall time, at ``rate_hz`` (by default the run's training rate). Written to
+    ``run_dir/curve.csv``."""
     steps = sorted(int(p.stem.split("_")[1]) for p in (run_dir / CHECKPOINTS).glob("step_*.zip"))
     log = [json.loads(line) for line in (run_dir / METRICS).read_text().splitlines() if line.strip()]
     elapsed, previous_step, wall_at = 0.0, 0, []

@@ -73,6 +73,15 @@ def headline_figures(summary: dict[str, Any]) -> list[tuple[str, str]]:
     ]
 
 
+def policy_rate(summary: dict[str, Any]) -> str:
+    """The policy's rate, "policy at X Hz (its training rate)" or "... (trained at Y Hz)"; a summary written
+    before the training rate was says the rate alone."""
+    rate, trained = summary.get("rate_hz", "?"), summary.get("trained_rate_hz")
+    if trained is None:
+        return f"policy at {rate} Hz"
+    return f"policy at {rate:g} Hz ({'its training rate' if rate == trained else f'trained at {trained:g} Hz'})"
+
+
 def warning_text(summary: dict[str, Any]) -> str | None:
     """The designer's sentence of the summary's ``warnings`` entry; None when MuJoCo never warned."""
     warnings = summary.get("warnings")
@@ -121,7 +130,7 @@ def _html(summary: dict[str, Any], plot_svgs: list[Path], preview_png: bytes | N
     warning_box = f'<p class="warning"><strong>Warning:</strong> {escape(warning)}</p>' if warning else ""
     title = escape(f"Evaluation of {summary.get('user', 'a user')}")
     setup = escape(
-        f"{summary.get('episodes', '?')} episodes at {summary.get('rate_hz', '?')} Hz, "
+        f"{summary.get('episodes', '?')} episodes, {policy_rate(summary)}, "
         f"variant {summary.get('variant', '?')}, seed {summary.get('seed', '?')}"
     )
     return f"""<!DOCTYPE html>
@@ -195,7 +204,7 @@ def _write_pdf(tmp: Path, summary: dict[str, Any], plot_pngs: list[Path], previe
             pdf,
             f"Evaluation of {summary.get('user', 'a user')}",
             [
-                f"{summary.get('episodes', '?')} episodes at {summary.get('rate_hz', '?')} Hz, "
+                f"{summary.get('episodes', '?')} episodes, {policy_rate(summary)}, "
                 f"variant {summary.get('variant', '?')}, seed {summary.get('seed', '?')}",
                 "",
                 *warning_lines,

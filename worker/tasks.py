@@ -261,7 +261,7 @@ def _evaluate(
         user,
         files.results_dir,
         episodes=episodes,
-        rate_hz=float(task["rate_hz"]),
+        rate_hz=None if task.get("rate_hz") is None else float(task["rate_hz"]),
         variant=variant,
         seed=int(task.get("seed", 0)),
         task_params=task_params,

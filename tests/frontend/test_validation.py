@@ -49,7 +49,7 @@ EVALUATE_CASES: list[dict[str, Any]] = [
     {**BASE, "user": "shipped:" + "a" * 64},
     {**BASE, "user": "shipped:" + "a" * 65},
     *({**BASE, "episodes": value} for value in (0, 1, 1000, 1001, 2.5)),
-    *({**BASE, "rate_hz": value} for value in (19.99, 20, 20.5, 500, 500.01)),
+    *({**BASE, "rate_hz": value} for value in (19.99, 20, 20.5, 500, 500.01, None)),
     *({**BASE, "seed": value} for value in (-1, 0, 2**31 - 1, 2**31)),
     *({**BASE, "variant": value} for value in ("random", "iso", None, "grid", "device")),
     {**BASE, "variant": "device", "device": {"id": DEVICE_ID}},

@@ -169,5 +169,11 @@ export function requestLimits(openapi) {
   const { EvaluateTaskIn, DevicePlacementIn } = openapi.components.schemas;
   const { episodes, rate_hz, seed } = EvaluateTaskIn.properties;
   const sites = DevicePlacementIn.properties.target_sites;
-  return { episodes, rate_hz, seed, target_sites: sites.anyOf?.find((option) => option.type === 'array') ?? sites };
+  return { episodes, rate_hz: valueSchema(rate_hz), seed, target_sites: valueSchema(sites) };
+}
+
+/** What a nullable property takes when set (its `anyOf` option that is not null); its default, null, means unset. */
+function valueSchema(schema) {
+  const option = schema.anyOf?.find((item) => item.type !== 'null');
+  return option ? { ...option, default: schema.default ?? null } : schema;
 }

@@ -77,7 +77,8 @@ export function validateEvaluateTask(task, { taskInfo, limits, trainedParams = {
         ? null
         : "choose a trained user ('shipped:<name>' or one of your training jobs)",
     episodes: 'episodes' in task ? problemOf(task.episodes, limits.episodes) : null,
-    rate_hz: 'rate_hz' in task ? problemOf(task.rate_hz, limits.rate_hz) : null,
+    // Unset or null: the user's training rate.
+    rate_hz: given(task.rate_hz) ? problemOf(task.rate_hz, limits.rate_hz) : null,
     seed: 'seed' in task ? problemOf(task.seed, limits.seed) : null,
     variant:
       !given(task.variant) || taskInfo.variants.includes(task.variant)

@@ -24,7 +24,10 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
     task = env.task
     assert isinstance(task, ChoiceReactionTask)
     colours = list(BUTTON_COLOURS)
-    log = run.step_recorder(integer_keys=("stimulus", "pressed_button"))
+    log = run.step_recorder(
+        integer_keys=("stimulus", "pressed_button"),
+        following=lambda: {"button_depth_m": task.button_depths_m(env.physics.state)},
+    )
     rows: list[dict[str, Any]] = []
     episode_times: list[float] = []
     for episode in range(run.episodes):
@@ -36,19 +39,23 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
             log.record(
                 episode, trial, time_s, task.button_faces[stimulus], task.target_radius_m, stimulus=stimulus,
                 pressed_button=pressed, button_force_n=task.button_forces_n.copy(),
-                button_depth_m=task.button_depths_m(env.physics.state),
             )  # fmt: skip
-            if info is None:
-                continue
-            effort += info["effort"]
-            if events.ended(info):
-                rows.append({
-                    "episode": episode, "trial": trial, "stimulus": stimulus, "colour": colours[stimulus],
-                    "pressed": pressed, "correct": int(events.succeeded(info)), "timed_out": int(bool(info["timeout"])),
-                    "reaction_time_s": time_s - onset if pressed >= 0 else "", "trial_time_s": time_s - onset,
-                    "effort": effort,
-                })  # fmt: skip
-                trial, onset, effort = trial + 1, time_s, 0.0
+            if info is not None:
+                effort += info["effort"]
+                if events.ended(info):
+                    rows.append({
+                        "episode": episode, "trial": trial, "stimulus": stimulus, "colour": colours[stimulus],
+                        "pressed": pressed, "correct": int(events.succeeded(info)),
+                        "timed_out": int(bool(info["timeout"])),
+                        "reaction_time_s": time_s - onset if pressed >= 0 else "", "trial_time_s": time_s - onset,
+                        "effort": effort,
+                    })  # fmt: skip
+                    trial, onset, effort = trial + 1, time_s, 0.0
+            # The samples inside the next step: its trial, the stimulus on the screen, no press yet.
+            log.next_step(
+                episode, trial, task.button_faces[task.stimulus], task.target_radius_m, stimulus=task.stimulus,
+                pressed_button=-1, button_force_n=task.button_forces_n.copy(),
+            )  # fmt: skip
         episode_times.append(time_s)
         run.episode_done(episode + 1, run.episodes)
 

@@ -24,7 +24,16 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
     task = env.task
     assert isinstance(task, RemoteDrivingTask)
     half_box = task.config.target_length_m / 2
-    log = run.step_recorder(integer_keys=("parked",))
+
+    def following() -> dict[str, Any]:
+        stick_tilt, car, car_velocity, knob = task.read(env.physics.state)
+        return {
+            "knob_m": knob, "stick_tilt_rad": stick_tilt, "car_position_m": car, "car_velocity_m_per_s": car_velocity,
+            "fingertip_stick_distance_m": float(np.linalg.norm(env.data.site_xpos[env._fingertip] - knob)),
+            "car_box_distance_m": abs(car - task.box_position_m),
+        }  # fmt: skip
+
+    log = run.step_recorder(integer_keys=("parked",), following=following)
     rows: list[dict[str, Any]] = []
     for episode in range(episodes):
         first_touch = first_parked = None
@@ -32,8 +41,6 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
         car_start = box = 0.0
         parked = False
         for time_s, info in run.episode(episode):
-            fingertip = env.data.site_xpos[env._fingertip]
-            car_box = abs(task.car_position_m - task.box_position_m)
             if info is None:
                 car_start, box = task.car_position_m, task.box_position_m
             else:
@@ -51,13 +58,7 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
                 time_s,
                 task.track_point(task.box_position_m),
                 half_box,
-                knob_m=task.target_position.copy(),
-                stick_tilt_rad=task.stick_tilt_rad,
-                car_position_m=task.car_position_m,
-                car_velocity_m_per_s=task.car_velocity_m_per_s,
                 box_position_m=task.box_position_m,
-                fingertip_stick_distance_m=float(np.linalg.norm(fingertip - task.target_position)),
-                car_box_distance_m=car_box,
                 parked=int(parked and info is not None),
             )
         rows.append({

@@ -197,15 +197,18 @@ class RemoteDrivingTask:
         self.touched_stick = False
         self._time_s = 0.0
 
+    def read(self, state: SimState) -> tuple[float, float, float, np.ndarray]:
+        """Stick tilt (rad), car position (m) and velocity (m/s) and the knob's position, as the physics holds them."""
+        ids = self._ids
+        return (float(state.qpos[ids["stick_qpos"]]), float(state.qpos[ids["car_qpos"]]),
+                float(state.qvel[ids["car_dof"]]), state.site_xpos[ids["knob_site"]].copy())  # fmt: skip
+
     def step(
         self, model: mujoco.MjModel, state: SimState, fingertip: np.ndarray, dt_s: float, rng: np.random.Generator
     ) -> TaskStep:
         c, ids = self.config, self._ids
         self._time_s += dt_s
-        self.stick_tilt_rad = float(state.qpos[ids["stick_qpos"]])
-        self.car_position_m = float(state.qpos[ids["car_qpos"]])
-        self.car_velocity_m_per_s = float(state.qvel[ids["car_dof"]])
-        self.target_position = state.site_xpos[ids["knob_site"]].copy()
+        self.stick_tilt_rad, self.car_position_m, self.car_velocity_m_per_s, self.target_position = self.read(state)
         state.ctrl[ids["car_motor"]] = car_acceleration(self.stick_tilt_rad, c)
 
         touching = bool(state.sensordata[ids["knob_touch"]] > 0.0)

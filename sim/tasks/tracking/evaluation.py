@@ -31,7 +31,11 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
     task = env.task
     assert isinstance(task, TrackingTask)
     radius = task.target_radius_m
-    log = run.step_recorder()
+
+    def distance_to_centre_m() -> float:
+        return float(np.linalg.norm(env.data.site_xpos[env._fingertip] - task.target_position))
+
+    log = run.step_recorder(following=lambda: {"distance_to_centre_m": distance_to_centre_m()})
     rows: list[dict[str, Any]] = []
     episode = 0
     for level, f_max in enumerate(F_MAX_HZ):
@@ -39,10 +43,8 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
         for _ in range(per_frequency):
             distances, effort, first_inside = [], 0.0, None
             for time_s, info in run.episode(episode):
-                distance = float(np.linalg.norm(env.data.site_xpos[env._fingertip] - task.target_position))
-                log.record(
-                    episode, level, time_s, task.target_position, radius, f_max_hz=f_max, distance_to_centre_m=distance
-                )
+                distance = distance_to_centre_m()
+                log.record(episode, level, time_s, task.target_position, radius, f_max_hz=f_max)
                 if info is None:
                     continue
                 distances.append(distance)

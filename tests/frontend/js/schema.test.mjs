@@ -72,6 +72,7 @@ test("the default placement and the variants are the task's", () => {
 
 test("requestLimits reads the evaluation's own bounds and defaults from the OpenAPI document", () => {
   assert.deepEqual([limits.episodes.minimum, limits.episodes.maximum, limits.episodes.default], [1, 1000, 100]);
-  assert.deepEqual([limits.rate_hz.minimum, limits.rate_hz.maximum], [20, 500]);
+  // Unset, the rate is the user's training rate: the input starts empty, with the bounds of a set rate.
+  assert.deepEqual([limits.rate_hz.minimum, limits.rate_hz.maximum, limits.rate_hz.default], [20, 500, null]);
   assert.deepEqual([limits.target_sites.minItems, limits.target_sites.maxItems], [1, 100]);
 });

@@ -22,6 +22,11 @@ describe('validateEvaluateTask', () => {
     assert.deepEqual(validateEvaluateTask({ user: 'shipped:pointing', episodes: 100, rate_hz: 100, seed: 0, variant: 'random' }, ON_POINTING), {});
   });
 
+  test("leaves the rate to the user's training rate when it is unset or null", () => {
+    assert.deepEqual(validateEvaluateTask({ user: 'shipped:pointing', episodes: 100, seed: 0 }, ON_POINTING), {});
+    assert.deepEqual(validateEvaluateTask({ user: 'shipped:pointing', rate_hz: null }, ON_POINTING), {});
+  });
+
   test('names every field that is out of bounds', () => {
     const errors = validateEvaluateTask({ user: 'pointing', episodes: 1001, rate_hz: 19.5, seed: -1, variant: 'grid' }, ON_POINTING);
     assert.deepEqual(Object.keys(errors).sort(), ['episodes', 'rate_hz', 'seed', 'user', 'variant']);

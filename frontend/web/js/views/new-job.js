@@ -173,7 +173,8 @@ function buildForm({ users, devices, tasks, limits, query }) {
   const episodes = schemaInput(limits.episodes, 'episodes', 1);
   fields.episodes = field('Episodes', episodes, { name: 'episodes', hint: 'Deterministic episodes; each has the task’s targets one after another.' });
   const rate = schemaInput(limits.rate_hz, 'rate_hz', 10);
-  fields.rate_hz = field('Control rate (Hz)', rate, { name: 'rate_hz', hint: 'How often the policy acts; the paper evaluates at 100 Hz.' });
+  rate.placeholder = 'training rate';
+  fields.rate_hz = field('Control rate (Hz)', rate, { name: 'rate_hz', hint: 'How often the policy acts. Empty: the user’s training rate, the one its policy acts as trained at.' });
   const seed = schemaInput(limits.seed, 'seed', 1);
   fields.seed = field('Seed', seed, { name: 'seed' });
 
@@ -274,7 +275,9 @@ function buildForm({ users, devices, tasks, limits, query }) {
   /** The request body as the form stands. */
   const build = () => {
     if (kind() === 'evaluate') {
-      const task = { user: userSelect.value, episodes: episodes.valueAsNumber, rate_hz: rate.valueAsNumber, seed: seed.valueAsNumber };
+      const task = { user: userSelect.value, episodes: episodes.valueAsNumber, seed: seed.valueAsNumber };
+      // Empty: the user's training rate (the API's default).
+      if (rate.value.trim() !== '') task.rate_hz = rate.valueAsNumber;
       const taskInfo = evaluatedTask();
       if (taskInfo.variants.length) task.variant = taskSelect.value;
       // Only what differs from the trained user's: the rest keep theirs.
