@@ -278,7 +278,7 @@ def test_a_curriculum_can_give_the_targets_depth():
 
 
 def test_log_uniform_radii_put_as_many_targets_under_the_geometric_mean_as_over_it():
-    from sim.tasks.pointing import _sample_radius
+    from sim.tasks.pointing.task import _sample_radius
 
     rng = np.random.default_rng(0)
     config = PointingConfig(
