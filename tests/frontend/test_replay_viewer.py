@@ -59,6 +59,18 @@ def test_a_timeline_finds_segments_and_the_frame_at_a_time() -> None:
         timeline.segment(0, 7)
 
 
+def test_samples_closer_than_the_control_period_play_in_real_time() -> None:
+    # A 20 Hz policy's evaluation: samples every 10 ms, five to a control step; 0.5 s of playback is frame 50.
+    time_s = np.arange(101) * 0.01
+    timeline = Timeline(np.zeros(101, dtype=int), np.zeros(101, dtype=int), time_s)
+    episode = timeline.segment(0)
+    assert episode.duration_s == pytest.approx(1.0)
+    playback = Playback(duration_s=episode.duration_s, playing=True)
+    playback.advance(0.5)
+    assert timeline.frame_at(episode, playback.position_s) == 50
+    assert timeline.frame_at(episode, 0.037) == 3 and timeline.neighbour(episode, 3, 1) == 4
+
+
 def test_playback_moves_by_wall_time_times_speed_and_loops_or_stops() -> None:
     playback = Playback(duration_s=2.0, playing=True)
     playback.set_speed(4.0)

@@ -38,6 +38,26 @@ def test_make_gives_the_papers_observation_and_action_layout():
     assert gymnasium.make("sim/Pointing-v0", vision=False, action_rate_hz=100).unwrapped.substeps == 5
 
 
+def test_sampling_the_physics_inside_a_step_leaves_the_dynamics_unchanged():
+    plain, sampled = SimUserEnv(vision=False), SimUserEnv(vision=False)
+    samples = []
+    sampled.sample_physics(lambda elapsed_s: samples.append((elapsed_s, sampled.data.qpos.copy())), 0.01)
+    for env in (plain, sampled):
+        env.reset(seed=4)
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        action = rng.uniform(-1, 1, 26).astype(np.float32)
+        assert plain.step(action)[1] == sampled.step(action)[1]
+        np.testing.assert_array_equal(plain.data.qpos, sampled.data.qpos)
+    # 20 Hz: 25 physics steps of 2 ms a control step, sampled after 5, 10, 15 and 20 of them.
+    assert [elapsed for elapsed, _ in samples] == pytest.approx([0.01, 0.02, 0.03, 0.04] * 3)
+    assert not np.array_equal(samples[0][1], samples[1][1])
+    fast = SimUserEnv(vision=False, action_rate_hz=100)
+    fast.sample_physics(lambda elapsed_s: pytest.fail("a 100 Hz step needs no sample inside it"), 0.01)
+    fast.reset(seed=4)
+    fast.step(np.zeros(26, dtype=np.float32))
+
+
 @pytest.mark.parametrize("vision", [True, False])
 def test_passes_gymnasium_and_sb3_env_checkers(vision):
     env = SimUserEnv(vision=vision)

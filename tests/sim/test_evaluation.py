@@ -80,6 +80,35 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
     assert set(saved["joint_angles_deg"]) == set(trajectories["joint_names"])
 
 
+def test_a_user_is_evaluated_at_its_training_rate_unless_told(tmp_path):
+    summary = evaluate("choice_reaction", tmp_path / "trained", episodes=1)  # a 20 Hz user
+    assert (summary["rate_hz"], summary["trained_rate_hz"]) == (20.0, 20.0)
+    assert "policy at 20 Hz (its training rate)" in (tmp_path / "trained" / "report.html").read_text()
+    faster = evaluate("choice_reaction", tmp_path / "faster", episodes=1, rate_hz=50)
+    assert (faster["rate_hz"], faster["trained_rate_hz"]) == (50, 20.0)
+    assert "policy at 50 Hz (trained at 20 Hz)" in (tmp_path / "faster" / "report.html").read_text()
+
+
+def test_a_20_hz_policy_is_sampled_every_10_ms_and_acts_as_without(tmp_path, monkeypatch):
+    evaluate("choice_reaction", tmp_path / "fine", episodes=2, rate_hz=20)
+    monkeypatch.setattr("sim.evaluation.SAMPLE_INTERVAL_S", 1.0)  # longer than a step: control steps only
+    evaluate("choice_reaction", tmp_path / "coarse", episodes=2, rate_hz=20)
+    assert (tmp_path / "fine" / "trials.csv").read_text() == (tmp_path / "coarse" / "trials.csv").read_text()
+    fine, coarse = np.load(tmp_path / "fine" / "trajectories.npz"), np.load(tmp_path / "coarse" / "trajectories.npz")
+    for episode in (0, 1):
+        times = fine["time_s"][fine["episode"] == episode]
+        assert np.diff(times) == pytest.approx(0.01, abs=1e-5)
+    # The control steps' samples are among the fine ones, unchanged.
+    steps = fine["time_s"] * 20
+    at_steps = np.isclose(steps, np.round(steps), atol=1e-4)
+    np.testing.assert_array_equal(fine["qpos"][at_steps], coarse["qpos"])
+    for episode in (0, 1):
+        mine, theirs = fine["episode"] == episode, coarse["episode"] == episode
+        # A sample inside control step k carries the trial of the record that ends the step.
+        step = np.ceil(np.round(steps[mine], 4)).astype(int)
+        np.testing.assert_array_equal(fine["trial"][mine], coarse["trial"][theirs][step])
+
+
 def test_unknown_user_names_the_shipped_ones(tmp_path):
     with pytest.raises(ConfigError, match="no run folder or shipped user 'nobody'"):
         evaluate("nobody", tmp_path)

@@ -210,7 +210,7 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
         assert row["started_in_box"] == str(int(inside))
     trajectories = np.load(tmp_path / "trajectories.npz")
     steps = len(trajectories["time_s"])
-    assert steps == 2 * 21
+    assert steps == 2 * 101  # the reset, then every 10 ms of 20 steps of 50 ms, per episode
     for key, width in [("qpos", 18), ("fingertip_m", 3), ("activation", 26), ("target_m", 3), ("knob_m", 3)]:
         assert trajectories[key].shape == (steps, width), key
     for key in {*schema.own_trajectories} - {"knob_m"}:

@@ -151,7 +151,7 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
         assert 0 <= float(row["inside_fraction"]) <= 1 and float(row["mean_distance_m"]) > 0
     trajectories = np.load(tmp_path / "trajectories.npz")
     steps = len(trajectories["time_s"])
-    assert steps == 4 * 21  # the reset and 20 steps of 50 ms per episode
+    assert steps == 4 * 101  # the reset, then every 10 ms of 20 steps of 50 ms, per episode
     for key, width in [("qpos", 16), ("joint_angles_rad", 5), ("fingertip_m", 3), ("fingertip_velocity_m_per_s", 3),
                        ("activation", 26), ("target_m", 3)]:  # fmt: skip
         assert trajectories[key].shape == (steps, width), key

@@ -309,10 +309,12 @@ def test_pointing_settings_are_refused_for_a_user_of_another_task(stack: Stack) 
         "shipped:tracking is a tracking user; variant, task_params apply to pointing users only: "
         "leave them out to evaluate it on its own task"
     )
-    job = stack.submit(stack.alice, "evaluate", {"user": "shipped:tracking", "episodes": 1, "rate_hz": 20})
+    # Without a rate: the user's training rate (the shipped tracking user's is 20 Hz).
+    job = stack.submit(stack.alice, "evaluate", {"user": "shipped:tracking", "episodes": 1})
     done = stack.wait_until_finished(stack.alice, job["id"])
     assert done["status"] == "succeeded", done
     with stack.server.client(stack.alice) as client:
         summary = client.get(f"/api/v1/jobs/{job['id']}/summary").json()
         assert client.get("/api/v1/jobs").json()["total"] == before + 1
     assert summary["task"] == "tracking" and 0 < summary["mean_distance_m"] < 1.0
+    assert done["config"]["rate_hz"] is None and (summary["rate_hz"], summary["trained_rate_hz"]) == (20.0, 20.0)
