@@ -41,7 +41,7 @@ def test_a_pin_checks_the_folder_the_platform_found_too(tmp_path):
 
 
 def test_the_shipped_users_checksums_pin_them(tmp_path):
-    from sim.evaluation import SHIPPED_USERS
+    from sim.user import SHIPPED_USERS
 
     policy = (SHIPPED_USERS / "tracking" / "policy.zip").read_bytes()
     assert resolve_start_user(f"tracking@sha256:{sha256(policy)}") == SHIPPED_USERS / "tracking"
