@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import io
+import time
 import uuid
 import zipfile
 from typing import Any
@@ -126,16 +127,23 @@ def test_the_shipped_user_points_at_the_device_sites_and_the_reports_show_it(
 
 @pytest.mark.slow
 def test_a_running_evaluation_stops_within_seconds_when_cancelled(stack: Stack) -> None:
-    job = stack.submit(stack.alice, "evaluate", {"user": "shipped:pointing", "episodes": 200, "rate_hz": 20})
-    stack.wait_for(stack.alice, job["id"], lambda job: job["progress"].get("episodes_done", 0) >= 1, timeout_s=120)
+    # Episodes of 100 trials that cannot hit (a 10 s dwell) and last up to 60 s each: hours an episode, so
+    # only a stop between steps ends it soon.
+    long_episodes = {"dwell_time_s": 10, "trial_timeout_s": 60, "targets_per_episode": 100}
+    task = {"user": "shipped:pointing", "episodes": 5, "rate_hz": 20, "task_params": long_episodes}
+    job = stack.submit(stack.alice, "evaluate", task)
+    stack.wait_for(stack.alice, job["id"], lambda job: job["status"] == "running", timeout_s=120)
+    time.sleep(3)  # well into the first episode
     with stack.server.client(stack.alice) as client:
         assert client.post(f"/api/v1/jobs/{job['id']}/cancel").json()["status"] == "cancelling"
+    cancelled_at = time.monotonic()
     final = stack.wait_for(stack.alice, job["id"], lambda job: job["status"] != "cancelling", timeout_s=30)
+    stopped_after_s = time.monotonic() - cancelled_at
     assert final["status"] == "cancelled" and final["error"] is None and final["finished_at"] is not None
-    assert 1 <= final["progress"]["episodes_done"] < 200
+    assert final["progress"]["episodes_done"] == 0  # stopped inside its first episode
+    assert stopped_after_s < 10
 
 
-@pytest.mark.slow
 def test_an_evaluation_can_change_the_task_parameters_the_user_was_trained_with(stack: Stack) -> None:
     params = {"targets_per_episode": 3, "dwell_time_s": 0.2, "target_radius_min_m": 0.1, "target_radius_max_m": 0.12}
     job = stack.submit(stack.alice, "evaluate", {"user": "shipped:pointing", "episodes": 2, "rate_hz": 20,

@@ -318,3 +318,13 @@ def test_pointing_settings_are_refused_for_a_user_of_another_task(stack: Stack) 
         assert client.get("/api/v1/jobs").json()["total"] == before + 1
     assert summary["task"] == "tracking" and 0 < summary["mean_distance_m"] < 1.0
     assert done["config"]["rate_hz"] is None and (summary["rate_hz"], summary["trained_rate_hz"]) == (20.0, 20.0)
+
+
+@pytest.mark.slow
+def test_evaluations_of_one_scene_store_its_compiled_model_once(stack: Stack, evaluated: dict[str, Any]) -> None:
+    again = succeeded(stack, stack.alice, stack.submit(stack.alice, "evaluate", {**evaluated["config"], "seed": 5}))
+    first, second = (
+        stack.server.artifacts_dir / "jobs" / job["id"] / "results" / "model.mjb" for job in (evaluated, again)
+    )
+    assert first.samefile(second) and first.stat().st_nlink >= 3  # the two results and the shared copy
+    assert first.stat().st_size > 10**6
