@@ -4,9 +4,6 @@ from __future__ import annotations
 
 import logging
 import os
-import signal
-import subprocess
-import sys
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path, PurePosixPath
@@ -16,6 +13,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from backend.schemas import DeviceSummary
+from backend.services.children import ChildTimedOut, python_module, run_child
 from core.models import Device
 from core.storage import PREVIEW_SUFFIX, ArtifactKind, ArtifactStore
 
@@ -88,21 +86,14 @@ def check_device(filename: str, payload: bytes, *, timeout_s: float) -> tuple[De
         path.parent.mkdir()
         preview_path = Path(folder) / "preview.png"
         path.write_bytes(payload)
-        # Its own session, so that a timeout kills the checker together with the compiler it starts.
-        with subprocess.Popen(
-            [sys.executable, "-m", "sim.devices", str(path), "--preview", str(preview_path)],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            start_new_session=True,
-        ) as checker:
-            try:
-                stdout, stderr = checker.communicate(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                os.killpg(checker.pid, signal.SIGKILL)
-                checker.communicate()
-                raise DeviceCheckFailed(f"the device check did not finish within {timeout_s:g} s") from None
+        try:
+            checker = run_child(
+                python_module("sim.devices", str(path), "--preview", str(preview_path)), timeout_s=timeout_s
+            )
+        except ChildTimedOut:
+            raise DeviceCheckFailed(f"the device check did not finish within {timeout_s:g} s") from None
         preview = preview_path.read_bytes() if preview_path.is_file() else None
-    errors = stderr.decode(errors="replace").strip().splitlines()
+    stdout, errors = checker.stdout, checker.stderr_lines()
     if checker.returncode == 1 and errors and errors[-1].startswith(CHECKER_ERROR_PREFIX):
         raise DeviceRejected(errors[-1].removeprefix(CHECKER_ERROR_PREFIX))
     if checker.returncode != 0:

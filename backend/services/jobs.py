@@ -11,10 +11,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import os
-import signal
-import subprocess
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +22,7 @@ from sqlalchemy.orm import Session
 
 from backend.schemas import EvaluateTaskIn, JobState, TaskOut
 from backend.services import quotas, trained_users
+from backend.services.children import ChildTimedOut, python_module, run_child
 from backend.services.devices import CHECKER_ERROR_PREFIX
 from backend.services.quotas import Quotas
 from backend.services.tasks import (
@@ -111,21 +108,11 @@ def check_train_config(task: dict[str, Any], *, timeout_s: float) -> dict[str, A
     Raises `JobRejected` with the checker's message for a bad config, `JobCheckFailed` when the checker
     gives no verdict within ``timeout_s``.
     """
-    # Its own session, so that a timeout kills the checker together with anything it starts.
-    with subprocess.Popen(
-        [sys.executable, "-m", "sim.check_config"],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        start_new_session=True,
-    ) as checker:
-        try:
-            stdout, stderr = checker.communicate(json.dumps(task).encode(), timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            os.killpg(checker.pid, signal.SIGKILL)
-            checker.communicate()
-            raise JobCheckFailed(f"the config check did not finish within {timeout_s:g} s") from None
-    errors = stderr.decode(errors="replace").strip().splitlines()
+    try:
+        checker = run_child(python_module("sim.check_config"), stdin=json.dumps(task).encode(), timeout_s=timeout_s)
+    except ChildTimedOut:
+        raise JobCheckFailed(f"the config check did not finish within {timeout_s:g} s") from None
+    stdout, errors = checker.stdout, checker.stderr_lines()
     # Both of simuser's checkers report a rejection the same way.
     if checker.returncode == 1 and errors and errors[-1].startswith(CHECKER_ERROR_PREFIX):
         raise JobRejected(errors[-1].removeprefix(CHECKER_ERROR_PREFIX))

@@ -11,10 +11,7 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 import re
-import signal
-import subprocess
 import sys
 import threading
 from collections.abc import Mapping, Sequence
@@ -25,6 +22,7 @@ from jsonschema.exceptions import SchemaError
 from pydantic import ValidationError
 
 from backend.schemas import EvaluateTaskIn, TaskListOut, TaskOut
+from backend.services.children import ChildTimedOut, python_module, run_child
 
 logger = logging.getLogger(__name__)
 
@@ -43,27 +41,21 @@ class TasksUnavailable(RuntimeError):
     """``python -m sim.tasks`` gave no usable description (it failed, timed out or printed nonsense)."""
 
 
-def describe_tasks(timeout_s: float, command: Sequence[str] = (sys.executable, "-m", "sim.tasks")) -> TaskListOut:
+def describe_tasks(timeout_s: float, command: Sequence[str] = tuple(python_module("sim.tasks"))) -> TaskListOut:
     """The tasks as ``command`` prints them, checked: every schema in them must be valid JSON Schema.
 
     Raises `TasksUnavailable` when the command fails, runs past ``timeout_s`` or prints anything else.
     """
-    # Its own session, so that a timeout kills the child together with anything it starts.
-    with subprocess.Popen(
-        list(command), stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
-    ) as child:
-        try:
-            stdout, stderr = child.communicate(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            os.killpg(child.pid, signal.SIGKILL)
-            child.communicate()
-            raise TasksUnavailable(f"the task descriptions did not come within {timeout_s:g} s") from None
+    try:
+        child = run_child(command, timeout_s=timeout_s)
+    except ChildTimedOut:
+        raise TasksUnavailable(f"the task descriptions did not come within {timeout_s:g} s") from None
     if child.returncode != 0:
-        errors = stderr.decode(errors="replace").strip().splitlines()
+        errors = child.stderr_lines()
         logger.error("python -m sim.tasks exited with %s: %s", child.returncode, "\n".join(errors[-20:]))
         raise TasksUnavailable(f"the task descriptions failed (exit status {child.returncode})")
     try:
-        described = TaskListOut.model_validate_json(stdout)
+        described = TaskListOut.model_validate_json(child.stdout)
         for task in described.tasks:
             Draft202012Validator.check_schema(task.parameters)
             Draft202012Validator.check_schema(task.job_parameters)
