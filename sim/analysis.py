@@ -341,6 +341,44 @@ def mean_projection_by_width(
     return groups
 
 
+@dataclass(frozen=True)
+class PeakVelocity:
+    """The speed of the movement itself in one target-width bin (paper Fig. 5: smaller targets, slower movements)."""
+
+    width_min_m: float
+    width_max_m: float
+    n_trials: int
+    mean_peak_velocity_per_s: float
+    """Mean over the trials of each one's peak projected velocity (in distances D a second)."""
+    mean_time_to_peak_s: float
+    """Mean over the trials of the time from the target's appearance to that peak."""
+
+
+def peak_velocity_by_width(
+    projections: Sequence[ProjectedTrajectory], width_m: npt.ArrayLike, n_bins: int = 3
+) -> list[PeakVelocity]:
+    """Each trial's peak projected velocity and its time, averaged per width bin, widest bin first (the bins of
+    `mean_projection_by_width`: distinct widths if there are at most ``n_bins``, else quantile bins)."""
+    widths = np.asarray(width_m, dtype=float)
+    if widths.shape != (len(projections),) or not projections:
+        raise ValueError(f"need one width per projection and at least one, got {widths.shape}")
+    peaks = np.array([float(np.max(p.velocity_per_s)) for p in projections])
+    times = np.array([float(p.time_s[int(np.argmax(p.velocity_per_s))]) for p in projections])
+    distinct, distinct_index = np.unique(widths, return_inverse=True)
+    bins = distinct_index if distinct.size <= n_bins else _quantile_bin(widths, n_bins)
+    groups = [
+        PeakVelocity(
+            width_min_m=float(widths[bins == b].min()),
+            width_max_m=float(widths[bins == b].max()),
+            n_trials=int(np.sum(bins == b)),
+            mean_peak_velocity_per_s=float(peaks[bins == b].mean()),
+            mean_time_to_peak_s=float(times[bins == b].mean()),
+        )
+        for b in np.unique(bins)
+    ]
+    return sorted(groups, key=lambda group: -group.width_max_m)
+
+
 def minimum_jerk(
     time_s: npt.ArrayLike, duration_s: float, start: npt.ArrayLike, end: npt.ArrayLike
 ) -> tuple[FloatArray, FloatArray]:

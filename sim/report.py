@@ -70,6 +70,13 @@ def headline_figures(summary: dict[str, Any]) -> list[tuple[str, str]]:
         ("Error rate", _number(throughput.get("error_rate"), "", 3) if "error" not in throughput else "—"),
         ("Effort per trial", _number(effort.get("mean_per_trial"), "", 4)),
         ("Effort per step", _number(effort.get("mean_per_step"), "", 4)),
+        *(
+            (
+                f"Peak velocity, widths {100 * group['width_min_m']:.1f}-{100 * group['width_max_m']:.1f} cm",
+                f"{_number(group['mean_peak_velocity_per_s'], 'D/s')} at {_number(group['mean_time_to_peak_s'], 's')}",
+            )
+            for group in summary.get("peak_velocity_by_width") or []
+        ),
     ]
 
 

@@ -11,6 +11,7 @@ from sim.analysis import (
     joint_angle_spread,
     mean_projection_by_width,
     minimum_jerk,
+    peak_velocity_by_width,
     previous_target_positions,
     project_trajectory,
     shannon_id_bits,
@@ -244,3 +245,16 @@ def test_joint_angle_spread_gives_percentiles_in_degrees():
     assert spread["shoulder_elv"] == pytest.approx({"p5": 30.0, "median": 30.0, "p95": 30.0})
     with pytest.raises(ValueError, match="joint angles"):
         joint_angle_spread(angles, ["only_one"])
+
+
+def test_peak_velocity_per_width_bin_widest_first():
+    # Minimum-jerk movements peak at 1.875 D / T halfway through: 0.4 s for the narrow targets, 0.2 s for the wide.
+    slow, fast = min_jerk_trajectory(0.4), min_jerk_trajectory(0.2)
+    projections = [project_trajectory(t, START_M, TARGET_M) for t in (slow, slow, fast)]
+    wide, narrow = peak_velocity_by_width(projections, [0.1, 0.1, 0.3])
+    assert (wide.width_min_m, wide.n_trials, narrow.width_max_m, narrow.n_trials) == (0.3, 1, 0.1, 2)
+    assert wide.mean_peak_velocity_per_s == pytest.approx(1.875 / 0.2, rel=1e-3)
+    assert narrow.mean_peak_velocity_per_s == pytest.approx(1.875 / 0.4, rel=1e-3)
+    assert (wide.mean_time_to_peak_s, narrow.mean_time_to_peak_s) == (pytest.approx(0.1), pytest.approx(0.2))
+    with pytest.raises(ValueError, match="one width per projection"):
+        peak_velocity_by_width(projections, [0.1])

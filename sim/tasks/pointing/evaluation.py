@@ -11,6 +11,7 @@ joint angles' spread and the minimum-jerk comparison; ``plots/`` has ``fitts``, 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -169,6 +170,9 @@ def _analyse(rows: list[dict[str, Any]], recorder: StepRecorder, plot_dir: Path)
             comparisons.append((row["movement_time_s"], analysis.compare_minimum_jerk(projection, entry)))
     if projections:
         plot_projected_by_width(analysis.mean_projection_by_width(projections, widths), plot_dir)
+        results["peak_velocity_by_width"] = [
+            dataclasses.asdict(group) for group in analysis.peak_velocity_by_width(projections, widths)
+        ]
     if comparisons:
         comparisons.sort(key=lambda item: item[0])
         plot_min_jerk(comparisons[len(comparisons) // 2][1], plot_dir)
