@@ -181,6 +181,9 @@ def submit_train_job(session: Session, queue: JobQueue, limits: Limits, *, owner
     check_start(session, owner_id, training.get("init_from") if isinstance(training, dict) else None)
     config = check_train_config(task, timeout_s=limits.check_timeout_s)
     steps = int(config.get("training", {}).get("total_steps", 0))
+    if steps < 1:
+        # The command line may train 0 steps to copy a user; a job that trains nothing is a mistake.
+        raise JobRejected(f"training.total_steps must be at least 1 for a training job, not {steps}")
     quotas.check_job(session, limits.artifacts_dir, owner_id, limits.quotas, kind=JobKind.TRAIN, training_steps=steps)
     return _submit(session, queue, Job(owner_id=owner_id, kind=JobKind.TRAIN.value, config=config))
 

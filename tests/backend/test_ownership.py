@@ -201,3 +201,9 @@ def test_a_file_shared_between_jobs_counts_once(submit: Submit, owners: dict[str
         model.write_bytes(b"m" * 5000)
         store.share(model)
     assert storage_bytes(submit.session, settings.artifacts_dir, owners["bob"]) == 5000
+
+
+@pytest.mark.parametrize("steps", [0, -5])
+def test_a_training_job_that_trains_nothing_is_refused(submit: Submit, owners: dict[str, Any], steps: int) -> None:
+    with pytest.raises(JobRejected, match="total_steps"):
+        submit.train(owners["alice"], {"training": {"total_steps": steps}})
