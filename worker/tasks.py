@@ -22,6 +22,7 @@ from celery.exceptions import SoftTimeLimitExceeded, TimeLimitExceeded
 from sqlalchemy.exc import OperationalError, SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
+from core.job_config import request_problems
 from core.job_files import MODEL, JobFiles
 from core.models import Device, Job, JobKind, JobStatus
 from core.queue import RUN_JOB
@@ -196,10 +197,10 @@ def _train(
 ) -> bool:
     """Train into the job's run folder, resuming from its last checkpoint when an earlier start left one; True
     when the stop flag ended it early (its checkpoint written)."""
+    problems = request_problems(claim.config)
+    if problems:
+        raise JobError(problems[0])
     config = from_mapping(RunConfig, claim.config)
-    params = [config.task_params, *(point.task_params for point in config.curriculum)]
-    if any(key.endswith("_path") for mapping in params for key in mapping):
-        raise JobError("a training job names devices by id, never by a server path")
     # The job names its starting user by reference; only here does it become a folder, checked for ownership.
     start = (
         _user_folder(config.training.init_from, claim.owner_id, sessions, artifacts_dir)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +32,7 @@ from backend.services.tasks import (
     resolved_task_params,
     takes,
 )
+from core.job_config import request_problems
 from core.job_files import REPORT_HTML, REPORT_PDF, SUMMARY, TRAJECTORIES, TRIALS, JobFiles
 from core.models import Device, Job, JobKind, JobStatus, utc_now
 from core.queue import JobQueue
@@ -126,31 +126,6 @@ def check_train_config(task: dict[str, Any], *, timeout_s: float) -> dict[str, A
     if not isinstance(resolved, dict):
         raise JobCheckFailed("the config checker printed an unexpected config")
     return resolved
-
-
-#: Config keys so named would name a file or folder on the server; the API names resources by id instead.
-PATH_KEY_SUFFIXES = ("_path", "_dir", "_file", "_folder")
-
-
-def request_problems(value: Any, where: str = "task") -> list[str]:
-    """What a request's config may not hold, one line each: numbers that are not finite, and keys that name
-    a server file (``*_path`` and the like) anywhere in its tables and arrays."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return [f"{where} must be a finite number, not {value}"]
-    if isinstance(value, dict):
-        problems = []
-        for key, item in value.items():
-            if isinstance(key, str) and key.endswith(PATH_KEY_SUFFIXES):
-                problems.append(
-                    f"{where}.{key}: the API takes no server paths; name a device by its id "
-                    "(an evaluation's task.device.id) and a starting user as 'shipped:<name>' or a training job's id"
-                )
-            else:
-                problems.extend(request_problems(item, f"{where}.{key}"))
-        return problems
-    if isinstance(value, list):
-        return [problem for i, item in enumerate(value) for problem in request_problems(item, f"{where}[{i}]")]
-    return []
 
 
 def check_start(session: Session, owner_id: int, init_from: object) -> None:

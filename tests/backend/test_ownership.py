@@ -18,11 +18,12 @@ from celery import Celery
 from sqlalchemy.orm import Session
 
 from backend.schemas import DevicePlacementIn, EvaluateTaskIn
-from backend.services.jobs import JobRejected, Limits, request_problems, submit_evaluate_job, submit_train_job
+from backend.services.jobs import JobRejected, Limits, submit_evaluate_job, submit_train_job
 from backend.services.quotas import QuotaExceeded, Quotas, check_job, storage_bytes
 from backend.services.tasks import TaskCatalog
 from backend.services.trained_users import trained_users
 from backend.services.users import create_user
+from core.job_config import request_problems
 from core.job_files import JobFiles
 from core.models import Device, Job, JobKind, JobStatus
 from core.queue import JobQueue
