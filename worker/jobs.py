@@ -196,11 +196,14 @@ def _last_heard(job: Job) -> datetime | None:
     return job.started_at
 
 
-def requeue_lost_jobs(session: Session, *, lost_after_s: float, max_attempts: int) -> list[str]:
+def requeue_lost_jobs(
+    session: Session, *, lost_after_s: float, max_attempts: int, sparing: str | None = None
+) -> list[str]:
     """Set running jobs silent for ``lost_after_s`` back to queued (or failed after ``max_attempts`` starts).
 
     Returns the ids to enqueue again. A worker that was only slow learns at its next heartbeat that it lost
-    the job, and stops.
+    the job, and stops. The jobs of worker ``sparing`` are left alone: it is the sweeping worker, shutting down,
+    and it gives them back itself (`release`), attempt included, once its pool has finished.
     """
     deadline = utc_now() - timedelta(seconds=lost_after_s)
     requeued = []
@@ -210,6 +213,8 @@ def requeue_lost_jobs(session: Session, *, lost_after_s: float, max_attempts: in
         if heard is not None and heard > deadline:
             continue
         worker = job.progress.get(WORKER_KEY, "an unknown worker")
+        if sparing is not None and worker == sparing:
+            continue
         if job.attempts >= max_attempts:
             values: dict[str, Any] = {
                 "status": JobStatus.FAILED.value,

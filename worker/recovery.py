@@ -18,6 +18,7 @@ from sqlalchemy.exc import SQLAlchemyError
 from core.queue import JobQueue
 from worker.app import WorkerApp
 from worker.jobs import finish_lost_cancellations, requeue_lost_jobs, unqueue
+from worker.lifecycle import worker_stopping
 
 logger = logging.getLogger(__name__)
 
@@ -34,7 +35,8 @@ class LostJobSweeper(bootsteps.StartStopStep):
     def start(self, worker: Any) -> None:
         app: WorkerApp = worker.app
         interval_s = app.settings.job_lost_after_s / 2
-        self.timer_entry = worker.timer.call_repeatedly(interval_s, sweep_lost_jobs, (app,), priority=10)
+        arguments = (app, worker.hostname)
+        self.timer_entry = worker.timer.call_repeatedly(interval_s, sweep_lost_jobs, arguments, priority=10)
 
     def stop(self, worker: Any) -> None:
         if self.timer_entry is not None:
@@ -42,15 +44,23 @@ class LostJobSweeper(bootsteps.StartStopStep):
             self.timer_entry = None
 
 
-def sweep_lost_jobs(app: WorkerApp) -> None:
-    """One sweep: requeue silent jobs and send their messages, finish silent cancelling ones; a failure is logged
-    and retried next time."""
+def sweep_lost_jobs(app: WorkerApp, node: str) -> None:
+    """One sweep by worker ``node``: requeue silent jobs and send their messages, finish silent cancelling ones;
+    a failure is logged and retried next time.
+
+    While ``node`` shuts down, its own stopped job may fall silent (its pool winds down, writes a checkpoint)
+    before the shutdown gives it back; the sweep spares it, so that the stop does not count as a lost start.
+    """
     settings = app.settings
+    sparing = node if worker_stopping() else None
     queue = JobQueue(app)
     try:
         with app.session_factory()() as session:
             job_ids = requeue_lost_jobs(
-                session, lost_after_s=settings.job_lost_after_s, max_attempts=settings.job_max_attempts
+                session,
+                lost_after_s=settings.job_lost_after_s,
+                max_attempts=settings.job_max_attempts,
+                sparing=sparing,
             )
             for job_id in job_ids:
                 try:

@@ -126,6 +126,26 @@ def test_a_job_stopped_by_its_workers_shutdown_is_queued_again_without_spending_
     assert job.id in requeue_lost_jobs(session, lost_after_s=30, max_attempts=2)
 
 
+def test_a_stopping_workers_sweep_spares_its_own_silent_job_for_it_to_give_back(session: Session, job: Job) -> None:
+    assert claim_job(session, job.id, worker="celery@a") is not None
+    session.refresh(job)
+    job.progress = {**job.progress, "updated_at": (utc_now() - timedelta(seconds=60)).isoformat()}
+    session.commit()
+    assert job.id not in requeue_lost_jobs(session, lost_after_s=30, max_attempts=2, sparing="celery@a")
+    assert reread(session, job).status == "running"
+    assert release(session, job.id, worker="celery@a")
+    assert (reread(session, job).status, job.attempts) == ("queued", 0)
+
+
+def test_another_workers_sweep_requeues_a_silent_job(session: Session, job: Job) -> None:
+    assert claim_job(session, job.id, worker="celery@a") is not None
+    session.refresh(job)
+    job.progress = {**job.progress, "updated_at": (utc_now() - timedelta(seconds=60)).isoformat()}
+    session.commit()
+    assert job.id in requeue_lost_jobs(session, lost_after_s=30, max_attempts=2, sparing="celery@b")
+    assert (reread(session, job).status, job.attempts) == ("queued", 1)
+
+
 def test_a_job_cancelled_while_its_worker_stops_stays_cancelled(session: Session, job: Job) -> None:
     assert claim_job(session, job.id, worker="celery@a") is not None
     cancel_job(session, job.owner_id, job.id)
