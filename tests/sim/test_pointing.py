@@ -306,3 +306,29 @@ def test_the_precision_term_guides_the_last_centimetres_and_is_off_by_default():
     )
     assert info["distance_to_target_m"] == paper_info["distance_to_target_m"] > 0
     assert info["reward_pointing"] < paper_info["reward_pointing"] < 0
+
+
+def test_the_centre_based_precision_term_and_the_dwell_reward_pay_inside_the_target():
+    base = PointingConfig(dwell_time_s=1.0, target_radius_min_m=0.05, target_radius_max_m=0.05)
+    config = dataclasses.replace(
+        base, precision_weight=0.5, precision_scale_m=0.02, precision_from="centre", dwell_reward_per_s=2.0
+    )
+    env, paper = (SimUserEnv(task_config=c, target=True) for c in (config, base))
+    for e in (env, paper):
+        e.reset(seed=3)
+        e.unwrapped.task.target_position = e.unwrapped.physics.state.site_xpos[e.unwrapped._fingertip].copy()
+    _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+    _, _, _, _, paper_info = paper.step(np.zeros(paper.action_space.shape))
+    assert info["inside_target"] and paper_info["inside_target"]
+    assert paper_info["reward_pointing"] == 0.0
+    # Inside: the dwell pays, and the term still measures the distance from the centre.
+    fingertip = env.unwrapped.physics.state.site_xpos[env.unwrapped._fingertip]
+    centre = np.linalg.norm(fingertip - env.unwrapped.task.target_position)
+    expected = 2.0 * env.unwrapped.control_period_s + 0.5 * (math.exp(-centre / 0.02) - 1)
+    assert info["reward_pointing"] == pytest.approx(expected, rel=1e-6)
+    assert 0 < centre < 0.05
+
+
+def test_an_unknown_precision_reference_is_refused():
+    with pytest.raises(ValueError, match="precision_from"):
+        PointingConfig(precision_from="middle")  # type: ignore[arg-type]

@@ -5,7 +5,12 @@ Reward, eq. (4), with d the distance from the fingertip to the target's surface:
     r = hit_bonus                                   when the dwell time is reached (a hit)
         0                                           while the fingertip is inside the target
         (exp(-distance_scale * d) - 1) / distance_scale   otherwise
-          + precision_weight * (exp(-d / precision_scale_m) - 1)   (our addition; 0 by default)
+
+Our additions, off by default (the paper's reward): a near-field term ``precision_weight * (exp(-e /
+precision_scale_m) - 1)``, with e the distance to the surface outside the target (``precision_from =
+"surface"``) or to the centre everywhere, inside too (``"centre"``); and ``dwell_reward_per_s`` for each
+second inside the target. Eq. 4 is flat at the surface and inside, so a hand that hovers at the edge of a
+1 cm target earns as much as one inside it; the centre-based term and the dwell reward tell them apart.
 
 The environment subtracts the effort cost. Stateful information: targets left in the episode
 and time spent inside the current target, both scaled to [-1, 1].
@@ -83,6 +88,13 @@ class PointingConfig:
     step over the last centimetre, too little to guide the hand onto a 1 cm target (0: the paper's)."""
     precision_scale_m: float = bounded(0.02, above=0, at_most=1)
     """The near-field term's length scale."""
+    precision_from: Literal["surface", "centre"] = "surface"
+    """What the near-field term measures: the distance to the target's surface, outside it only
+    (``surface``), or to its centre, inside the target too (``centre``), so that it keeps pulling the
+    fingertip away from the edge, where the slightest tremor ends the dwell."""
+    dwell_reward_per_s: float = bounded(0.0, at_least=0, at_most=1000)
+    """Reward for each second the fingertip spends inside the target (0: the paper's; only the hit
+    pays)."""
     iso_target_count: int = bounded(13, at_least=2, at_most=100)
     """Targets on the ISO circle, visited in the order 0, k, 2k, ... with k = ceil(n / 2)."""
     iso_target_radius_m: float = bounded(0.05, above=0, at_most=0.5)
@@ -106,6 +118,8 @@ class PointingConfig:
         check_bounds(self)
         if self.variant not in ("random", "iso", "device"):
             raise ValueError(f"unknown pointing variant {self.variant!r}; valid: 'random', 'iso', 'device'")
+        if self.precision_from not in ("surface", "centre"):
+            raise ValueError(f"unknown precision_from {self.precision_from!r}; valid: 'surface', 'centre'")
         if self.target_radius_distribution not in ("uniform", "log_uniform"):
             raise ValueError(
                 f"unknown target_radius_distribution {self.target_radius_distribution!r}; "
@@ -282,11 +296,12 @@ class PointingTask:
         if hit:
             reward = c.hit_bonus
         elif inside:
-            reward = 0.0
+            reward = c.dwell_reward_per_s * dt_s
         else:
             reward = shaped_reward(distance, c.distance_scale)
-            if c.precision_weight:
-                reward += c.precision_weight * (math.exp(-distance / c.precision_scale_m) - 1.0)
+        if not hit and c.precision_weight and (c.precision_from == "centre" or not inside):
+            error = distance + self.target_radius_m if c.precision_from == "centre" else distance
+            reward += c.precision_weight * (math.exp(-error / c.precision_scale_m) - 1.0)
         events: dict[str, bool | int | float] = {
             "target_index": self._targets_done,
             "distance_to_target_m": max(distance, 0.0),
