@@ -84,8 +84,10 @@ class PerceptionSettings:
     tactile: bool = False
     target: bool = True
     """Observe the target's position directly instead of seeing it."""
-    target_relative_to: Literal["eye", "fingertip"] = "eye"
-    """The target's position relative to the eye, or to the fingertip (hand and target seen together)."""
+    target_relative_to: Literal["eye", "fingertip", "eye_and_fingertip"] = "eye"
+    """The target's position relative to the eye, or to the fingertip (hand and target seen together), or
+    both: the eye's first, the fingertip's appended (so that a user trained on the eye's starts from its own
+    weights with ``training.init_partial``)."""
     stateful: bool = True
 
 

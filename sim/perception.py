@@ -197,7 +197,7 @@ class Tactile:
         pass
 
 
-TargetFrame = Literal["eye", "fingertip"]
+TargetFrame = Literal["eye", "fingertip", "eye_and_fingertip"]
 
 
 class TargetPerception:
@@ -207,7 +207,8 @@ class TargetPerception:
 
     A task whose goal moves or has more to it than one target (tracking: the target's velocity;
     remote driving: the car relative to its parking box) appends ``target_details()``, a vector
-    of ``target_details_size`` values.
+    of ``target_details_size`` values. Relative to ``eye_and_fingertip``, the centre relative to the
+    fingertip comes last, after the eye's values.
     """
 
     key = "target"
@@ -217,29 +218,35 @@ class TargetPerception:
     def __init__(self, model: mujoco.MjModel, task: object, relative_to: TargetFrame, prefix: str):
         if not hasattr(task, "target_position") or not hasattr(task, "target_radius_m"):
             raise ValueError(f"{type(task).__name__} has no target to perceive; drop the target perception")
-        if relative_to not in ("eye", "fingertip"):
-            raise ValueError(f"target perception is relative to 'eye' or 'fingertip', not {relative_to!r}")
+        if relative_to not in ("eye", "fingertip", "eye_and_fingertip"):
+            raise ValueError(
+                f"target perception is relative to 'eye', 'fingertip' or 'eye_and_fingertip', not {relative_to!r}"
+            )
         self._task = task
         # The eye hangs from the world body, so its local position is its world position.
         self._eye = model.cam_pos[model.camera(EYE_CAMERA).id].copy()
-        self._fingertip = model.site(prefix + FINGERTIP_SITE).id if relative_to == "fingertip" else None
+        self._fingertip = model.site(prefix + FINGERTIP_SITE).id if relative_to != "eye" else None
+        self._from_eye = relative_to != "fingertip"
         self._details = int(getattr(task, "target_details_size", 0))
+        self._size = 4 + self._details + (3 if relative_to == "eye_and_fingertip" else 0)
         self._target_details: Callable[[], np.ndarray] | None = getattr(task, "target_details", None)
 
     def space(self) -> spaces.Box:
-        return spaces.Box(-np.inf, np.inf, shape=(4 + self._details,), dtype=np.float32)
+        return spaces.Box(-np.inf, np.inf, shape=(self._size,), dtype=np.float32)
 
     def reset(self, model: mujoco.MjModel, physics: Physics) -> None:
         pass
 
     def observe(self, model: mujoco.MjModel, physics: Physics) -> np.ndarray:
         task = self._task
-        out = np.empty(4 + self._details, dtype=np.float32)
-        origin = self._eye if self._fingertip is None else physics.state.site_xpos[self._fingertip]
-        out[:3] = task.target_position - origin
+        out = np.empty(self._size, dtype=np.float32)
+        fingertip = physics.state.site_xpos[self._fingertip] if self._fingertip is not None else None
+        out[:3] = task.target_position - (self._eye if self._from_eye or fingertip is None else fingertip)
         out[3] = task.target_radius_m
         if self._details and self._target_details is not None:
-            out[4:] = self._target_details()
+            out[4 : 4 + self._details] = self._target_details()
+        if self._from_eye and fingertip is not None:
+            out[4 + self._details :] = task.target_position - fingertip
         return out
 
     def close(self) -> None:

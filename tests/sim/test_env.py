@@ -198,3 +198,16 @@ def test_target_perception_reports_the_target_offset_and_radius(relative_to):
     obs, *_ = env.step(np.ones(26, dtype=np.float32))
     origin = env.data.cam("eye").xpos if relative_to == "eye" else env.data.site_xpos[env._fingertip]
     np.testing.assert_allclose(obs["target"][:3], env.task.target_position - origin, atol=1e-6)
+
+
+def test_target_perception_from_eye_and_fingertip_appends_the_fingertips_offset():
+    env = SimUserEnv(vision=False, target=True, target_relative_to="eye_and_fingertip")
+    eye_only = SimUserEnv(vision=False, target=True, target_relative_to="eye")
+    obs, _ = env.reset(seed=2)
+    eye_obs, _ = eye_only.reset(seed=2)
+    assert obs["target"].shape == (7,)
+    np.testing.assert_allclose(obs["target"][:4], eye_obs["target"], atol=1e-6)
+    obs, *_ = env.step(np.ones(26, dtype=np.float32))
+    offset = env.task.target_position - env.data.site_xpos[env._fingertip]
+    np.testing.assert_allclose(obs["target"][4:], offset, atol=1e-6)
+    np.testing.assert_allclose(obs["target"][:3], env.task.target_position - env.data.cam("eye").xpos, atol=1e-6)
