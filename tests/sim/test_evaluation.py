@@ -168,6 +168,8 @@ def test_a_hits_movement_time_is_its_trial_time_less_the_dwell(tmp_path):
     for row in rows:
         dwell_s = float(row["trial_time_s"]) - float(row["movement_time_s"])
         assert dwell_s == pytest.approx(0.3 if row["hit"] == "1" else 0.0, abs=1e-9)
+        # Holding a 3-4 kg arm up in front of the body takes a few N·m about the shoulder, never none.
+        assert 1.0 < float(row["shoulder_torque_nm"]) < 60.0
 
 
 class StopAfter(threading.Event):

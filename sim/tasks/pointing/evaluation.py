@@ -19,9 +19,10 @@ from typing import Any
 import numpy as np
 
 from sim import analysis
-from sim.body import INDEPENDENT_JOINTS
+from sim.body import INDEPENDENT_JOINTS, joint_name
 from sim.env import SimUserEnv
 from sim.evaluation import EvaluationRun, StepRecorder, TaskResults, effort_summary, mean_or_none
+from sim.scene import BODY_PREFIX
 from sim.tasks.pointing.plots import plot_fitts, plot_min_jerk, plot_projected_by_width
 
 
@@ -34,6 +35,8 @@ class _Trial:
     radius_m: float
     started_s: float
     effort: float = 0.0
+    shoulder_torque_sum_nm: float = 0.0
+    steps: int = 0
 
 
 def _open_trial(env: SimUserEnv, recorder: StepRecorder, episode: int, index: int, time_s: float) -> _Trial:
@@ -55,7 +58,24 @@ def _trial_row(env: SimUserEnv, recorder: StepRecorder, trial: _Trial, time_s: f
         "movement_time_s": trial_time - config.dwell_time_s if hit else trial_time,
         "trial_time_s": trial_time, "hit": int(hit),
         "end_x": end[0], "end_y": end[1], "end_z": end[2], "effort": trial.effort,
+        "shoulder_torque_nm": trial.shoulder_torque_sum_nm / trial.steps if trial.steps else 0.0,
     }  # fmt: skip
+
+
+SHOULDER_JOINTS = INDEPENDENT_JOINTS[:3]
+"""The shoulder's degrees of freedom (plane of elevation, elevation, rotation)."""
+
+
+def shoulder_dofs(env: SimUserEnv) -> list[int]:
+    """Where the shoulder's degrees of freedom sit in the model's velocity vector."""
+    return [int(env.model.joint(BODY_PREFIX + joint_name(name)).dofadr[0]) for name in SHOULDER_JOINTS]
+
+
+def shoulder_torque_nm(env: SimUserEnv, dofs: list[int]) -> float:
+    """The magnitude of the muscles' torque about the shoulder now (N·m): the load that holding the arm up in
+    front of a panel costs, the quantity consumed-endurance models are built on (Hincapié-Ramos et al., CHI
+    2014), here without assuming a strength model."""
+    return float(np.linalg.norm(env.data.qfrc_actuator[dofs]))
 
 
 def run_episodes(run: EvaluationRun) -> TaskResults:
@@ -64,6 +84,7 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
     env, events = run.env, run.task.trial_events
     recorder = run.step_recorder()
     rows: list[dict[str, Any]] = []
+    dofs = shoulder_dofs(env)
 
     def record(trial: _Trial, time_s: float) -> None:
         recorder.record(trial.episode, trial.index, time_s, trial.target, trial.radius_m)
@@ -79,6 +100,8 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
             # have always been timed so, and the two differ in the last bits.
             time_s += env.control_period_s
             trial.effort += info["effort"]
+            trial.shoulder_torque_sum_nm += shoulder_torque_nm(env, dofs)
+            trial.steps += 1
             if events.ended(info):
                 record(trial, time_s)
                 rows.append(_trial_row(env, recorder, trial, time_s, events.succeeded(info)))
