@@ -106,11 +106,33 @@ def _hit_movement_times_s(trials_csv: Path) -> list[float] | None:
         return [float(row["movement_time_s"]) for row in reader if row.get("hit") == "1"]
 
 
-def _inline_svg(path: Path) -> str:
+def inline_svg(path: Path) -> str:
     """The ``<svg>`` element of an SVG file, without its XML declaration and DOCTYPE."""
     text = path.read_text(encoding="utf-8")
     start = text.find("<svg")
     return text[start:] if start >= 0 else ""
+
+
+def html_document(title: str, body: str) -> str:
+    """A self-contained HTML page in the reports' style; ``title`` and ``body`` already escaped."""
+    return f"""<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<title>{title}</title>
+<style>
+body {{ font-family: sans-serif; max-width: 60em; margin: 2em auto; }}
+table {{ border-collapse: collapse; }}
+th, td {{ text-align: left; padding: 0.2em 1em 0.2em 0; border-bottom: 1px solid #ddd; }}
+figure {{ margin: 1em 0; }} figure svg {{ max-width: 100%; height: auto; }}
+pre {{ background: #f6f6f6; padding: 1em; overflow-x: auto; }}
+.warning {{ border: 2px solid #b00; background: #fdecea; padding: 0.6em 1em; }}
+</style>
+</head>
+<body>
+{body}</body>
+</html>
+"""
 
 
 def _html(summary: dict[str, Any], plot_svgs: list[Path], preview_png: bytes | None) -> str:
@@ -119,7 +141,7 @@ def _html(summary: dict[str, Any], plot_svgs: list[Path], preview_png: bytes | N
         f"<tr><th>{escape(label)}</th><td>{escape(value)}</td></tr>" for label, value in headline_figures(summary)
     )
     plots = "\n".join(
-        f"<figure><figcaption>{escape(path.stem)}</figcaption>{_inline_svg(path)}</figure>" for path in plot_svgs
+        f"<figure><figcaption>{escape(path.stem)}</figcaption>{inline_svg(path)}</figure>" for path in plot_svgs
     )
     preview = (
         '<h2>Device</h2>\n<img alt="device preview" src="data:image/png;base64,'
@@ -140,22 +162,9 @@ def _html(summary: dict[str, Any], plot_svgs: list[Path], preview_png: bytes | N
         f"{summary.get('episodes', '?')} episodes, {policy_rate(summary)}, "
         f"variant {summary.get('variant', '?')}, seed {summary.get('seed', '?')}"
     )
-    return f"""<!DOCTYPE html>
-<html lang="en">
-<head>
-<meta charset="utf-8">
-<title>{title}</title>
-<style>
-body {{ font-family: sans-serif; max-width: 60em; margin: 2em auto; }}
-table {{ border-collapse: collapse; }}
-th, td {{ text-align: left; padding: 0.2em 1em 0.2em 0; border-bottom: 1px solid #ddd; }}
-figure {{ margin: 1em 0; }} figure svg {{ max-width: 100%; height: auto; }}
-pre {{ background: #f6f6f6; padding: 1em; overflow-x: auto; }}
-.warning {{ border: 2px solid #b00; background: #fdecea; padding: 0.6em 1em; }}
-</style>
-</head>
-<body>
-<h1>{title}</h1>
+    return html_document(
+        title,
+        f"""<h1>{title}</h1>
 <p>{setup}</p>
 {warning_box}
 <h2>Figures</h2>
@@ -173,12 +182,11 @@ pre {{ background: #f6f6f6; padding: 1em; overflow-x: auto; }}
 <table>
 {versions}
 </table>
-</body>
-</html>
-"""
+""",
+    )
 
 
-def _text_page(pdf: PdfPages, title: str, lines: list[str]) -> None:
+def text_page(pdf: PdfPages, title: str, lines: list[str]) -> None:
     fig = plt.figure(figsize=PAGE_SIZE_IN)
     fig.text(0.07, 0.95, title, fontsize=16, weight="bold", va="top")
     fig.text(0.07, 0.91, "\n".join(lines), family="monospace", fontsize=8, va="top")
@@ -186,7 +194,13 @@ def _text_page(pdf: PdfPages, title: str, lines: list[str]) -> None:
     plt.close(fig)
 
 
-def _image_page(pdf: PdfPages, title: str, png: Path) -> None:
+def text_pages(pdf: PdfPages, title: str, lines: list[str]) -> None:
+    """As many pages of ``lines`` as they need, each with ``title``."""
+    for start in range(0, len(lines), TEXT_LINES_PER_PAGE):
+        text_page(pdf, title, lines[start : start + TEXT_LINES_PER_PAGE])
+
+
+def image_page(pdf: PdfPages, title: str, png: Path) -> None:
     fig, ax = plt.subplots(figsize=PAGE_SIZE_IN)
     ax.imshow(matplotlib.image.imread(png))
     ax.set_axis_off()
@@ -207,7 +221,7 @@ def _write_pdf(tmp: Path, summary: dict[str, Any], plot_pngs: list[Path], previe
     warning = warning_text(summary)
     warning_lines = [*textwrap.wrap(f"WARNING: {warning}", TEXT_WRAP_CHARS), ""] if warning else []
     with PdfPages(tmp) as pdf:
-        _text_page(
+        text_page(
             pdf,
             f"Evaluation of {summary.get('user', 'a user')}",
             [
@@ -219,11 +233,10 @@ def _write_pdf(tmp: Path, summary: dict[str, Any], plot_pngs: list[Path], previe
             ],
         )
         if preview_png is not None:
-            _image_page(pdf, "Device", preview_png)
+            image_page(pdf, "Device", preview_png)
         for png in plot_pngs:
-            _image_page(pdf, png.stem, png)
-        for start in range(0, len(detail_lines), TEXT_LINES_PER_PAGE):
-            _text_page(pdf, "Seed, config and library versions", detail_lines[start : start + TEXT_LINES_PER_PAGE])
+            image_page(pdf, png.stem, png)
+        text_pages(pdf, "Seed, config and library versions", detail_lines)
         info = pdf.infodict()
         info["Title"] = f"simuser evaluation of {summary.get('user', '')}"
         info["CreationDate"] = datetime.now(UTC)
