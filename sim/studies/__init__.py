@@ -1,0 +1,1 @@
+"""Design studies: conditions of one evaluation compared, their statistics and report."""
