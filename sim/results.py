@@ -26,6 +26,8 @@ PLOTS = "plots"
 """The folder of the figures, each as ``<name>.svg`` and ``<name>.png``."""
 REPORT_HTML = "report.html"
 REPORT_PDF = "report.pdf"
+TRIALS_PARQUET = "trials.parquet"
+"""A design study's trials of all its conditions, beside the same table as ``TRIALS``."""
 
 SCHEMA = "results.json"
 """The file, in a task's folder, that names its columns and keys (the shared ones beside this module)."""

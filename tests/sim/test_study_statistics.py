@@ -1,8 +1,10 @@
-"""The statistics of a design study, on synthetic trial tables with known effects."""
+"""The statistics and the report of a design study, on synthetic trial tables with known effects."""
 
+import html
 import json
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -11,11 +13,13 @@ from scipy import stats
 from statsmodels.stats.power import TTestPower
 
 from sim.analysis import effective_throughput, fit_fitts, previous_target_positions, shannon_id_bits
+from sim.studies.report import plot_grid, write_study_report, write_tidy_trials
 from sim.studies.statistics import (
     ConditionData,
     analyse,
     comparison_pairs,
     holm,
+    load_condition,
     required_episodes,
     trial_table,
 )
@@ -299,3 +303,45 @@ def test_required_episodes_refuses_bad_input() -> None:
         required_episodes(condition("flat", flat), 0.05)
     with pytest.raises(ValueError, match="power must lie in"):
         required_episodes(pilot, 0.05, power=1.0)
+
+
+def test_study_report_and_tidy_trials(tmp_path: Path) -> None:
+    conditions = [
+        condition("near", synthetic_trials(1, episodes=6), forward=0.4, up=0.0),
+        condition("far", synthetic_trials(2, episodes=6, shift_s=0.1), forward=0.5, up=0.0),
+        condition("high <&>", synthetic_trials(3, episodes=6).drop(columns="shoulder_torque_nm"), forward=0.4, up=0.1),
+    ]
+    result = analyse(conditions, n_resamples=50)
+    html_path, pdf_path = write_study_report(tmp_path, result, conditions)
+    page = html_path.read_text()
+    sentences = [entry["sentence"] for c in result["comparisons"] for entry in c["metrics"].values()]
+    assert len(sentences) == 3 * 4 + 1  # shoulder load only where both have it
+    assert all(html.escape(sentence) in page for sentence in sentences)
+    assert "high &lt;&amp;&gt;" in page and "<&>" not in page
+    assert page.count("<svg") == 3
+    assert pdf_path.read_bytes().startswith(b"%PDF")
+    for name in ("differences", "fitts_by_condition", "grid"):
+        assert (tmp_path / "plots" / f"{name}.svg").is_file() and (tmp_path / "plots" / f"{name}.png").is_file()
+    assert not list(tmp_path.glob(".*.tmp*"))
+
+    csv_path, parquet_path = write_tidy_trials(tmp_path, conditions)
+    for table in (pd.read_parquet(parquet_path), pd.read_csv(csv_path)):
+        assert list(table.columns[:3]) == ["condition", "forward", "up"]
+        assert len(table) == sum(len(c.trials) for c in conditions)
+        assert table.groupby("condition", sort=False).size().to_dict() == {"near": 90, "far": 90, "high <&>": 90}
+        assert table.loc[table["condition"] == "far", "forward"].eq(0.5).all()
+        assert table.loc[table["condition"] == "high <&>", "shoulder_torque_nm"].isna().all()
+
+
+def test_a_one_axis_grid_and_a_condition_loaded_from_its_folder(tmp_path: Path) -> None:
+    folder = tmp_path / "evaluation"
+    folder.mkdir()
+    synthetic_trials(1, episodes=4).to_csv(folder / "trials.csv", index=False)
+    (folder / "summary.json").write_text(json.dumps({"trials": 60}))
+    loaded = load_condition("loaded", folder, {"forward": 0.3})
+    assert loaded.summary == {"trials": 60} and len(loaded.trials) == 60 and loaded.parameters == {"forward": 0.3}
+    other = condition("other", synthetic_trials(2, episodes=4), forward=0.6)
+    result = analyse([loaded, other], n_resamples=20)
+    assert result["grid"]["axes"] == {"forward": [0.3, 0.6]}
+    svg, png = plot_grid(result["grid"], tmp_path / "plots")
+    assert svg.read_text().count("<path") > 0 and png.read_bytes().startswith(b"\x89PNG")
