@@ -27,6 +27,7 @@ nav:
       - The API: guide/api.md
       - Training and evaluation: guide/training.md
   - Devices: devices.md
+  - Design studies: studies.md
   - Tasks and shipped users: tasks.md
   - The environment: environment.md
   - The science: science.md

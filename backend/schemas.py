@@ -236,6 +236,8 @@ class JobOut(BaseModel):
     )
     error: str | None = Field(description="Why the job failed, in one line.")
     attempts: int = Field(description="How often a worker started the job.")
+    parent_id: UUID | None = Field(default=None, description="The study this evaluation is a condition of.")
+    condition: str | None = Field(default=None, description="Its condition's name in that study.")
     created_at: datetime
     started_at: datetime | None
     finished_at: datetime | None = Field(
@@ -247,6 +249,75 @@ class JobOut(BaseModel):
         if self.status == JobState.CANCELLED and self.finished_at is None:
             self.status = JobState.CANCELLING
         return self
+
+
+_CONDITION_NAME = r"^[A-Za-z0-9][A-Za-z0-9 _.,=+-]{0,99}$"
+#: A grid axis: a task parameter, or one component of the device's position or orientation.
+_GRID_AXIS = r"^(task_params\.[a-z][a-z0-9_]{0,63}|device\.position_m\.(forward|left|up)|device\.euler_deg\.[xyz])$"
+
+
+class StudyConditionIn(BaseModel):
+    """One condition: a name and what it changes of the study's evaluation (the rest is the study's)."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    name: str = Field(pattern=_CONDITION_NAME, description="Shown in tables and plots; unique in the study.")
+    user: str | None = Field(default=None, description="Another user than the study's (same form).")
+    episodes: int | None = Field(default=None, ge=1, le=1000)
+    rate_hz: float | None = Field(default=None, ge=20, le=500)
+    variant: Annotated[str, Field(max_length=64)] | None = None
+    task_params: dict[str, Any] | None = Field(default=None, description="Merged over the study's task_params.")
+    device: dict[str, Any] | None = Field(
+        default=None, description="Merged over the study's device: another id, position_m, euler_deg, target_sites."
+    )
+
+
+class StudyIn(BaseModel):
+    """A design study: the evaluation every condition starts from, then listed conditions and/or a grid."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    name: str = Field(default="study", pattern=_CONDITION_NAME)
+    user: str = Field(description="As for an evaluation: 'shipped:<name>' or your training job's id.")
+    episodes: int = Field(default=20, ge=1, le=1000, description="Episodes of each condition.")
+    seed: int = Field(default=0, ge=0, le=2**31 - 1, description="Seed of every condition's episodes: a paired design.")
+    rate_hz: float | None = Field(default=None, ge=20, le=500)
+    variant: Annotated[str, Field(max_length=64)] | None = None
+    task_params: dict[str, Any] = Field(default_factory=dict)
+    device: dict[str, Any] | None = Field(
+        default=None, description="A device placement as in an evaluation (id, position_m, euler_deg, target_sites)."
+    )
+    conditions: list[StudyConditionIn] | None = Field(default=None, min_length=1, max_length=64)
+    grid: dict[Annotated[str, Field(pattern=_GRID_AXIS)], list[float]] | None = Field(
+        default=None,
+        max_length=4,
+        description="A sweep: every combination of these values becomes a condition (with each listed one).",
+        examples=[{"device.position_m.forward": [0.4, 0.5, 0.6], "device.euler_deg.y": [0, 45]}],
+    )
+    baseline: str | None = Field(default=None, description="Compare every condition with this one (else all pairs).")
+
+
+class StudyConditionOut(BaseModel):
+    """A condition and its evaluation job, as the worker last reported it."""
+
+    name: str
+    parameters: dict[str, float] = Field(description="Its grid values, for the heatmaps.")
+    job: JobOut
+
+
+class StudyOut(BaseModel):
+    """A study: its state, its conditions and, once compared, where its results are."""
+
+    id: UUID
+    name: str
+    status: Literal["queued", "running", "comparing", "succeeded", "failed", "cancelling", "cancelled"]
+    error: str | None
+    created_at: datetime
+    finished_at: datetime | None
+    baseline: str | None
+    conditions: list[StudyConditionOut]
+    progress: dict[str, Any] = Field(description="Conditions queued, running, succeeded, failed, cancelled.")
+    results: list[str] = Field(description="The result files once compared (GET .../results/<name>).")
 
 
 class JobPage(BaseModel):

@@ -60,6 +60,9 @@ class JobKind(StrEnum):
 
     TRAIN = "train"
     EVALUATE = "evaluate"
+    #: A design study: its conditions are evaluation jobs with this job as their parent; the study job itself
+    #: runs once they have all ended, and compares them.
+    STUDY = "study"
 
 
 class JobStatus(StrEnum):
@@ -114,7 +117,7 @@ class Device(Base):
 
 
 class Job(Base):
-    """A training or evaluation run, queued by the API and carried out by a worker."""
+    """A training, an evaluation or a design study, queued by the API and carried out by workers."""
 
     __tablename__ = "jobs"
     __table_args__ = (
@@ -132,6 +135,9 @@ class Job(Base):
     progress: Mapped[dict[str, Any]] = mapped_column(default=dict)
     error: Mapped[str | None] = mapped_column(Text)
     attempts: Mapped[int] = mapped_column(Integer, default=0)
+    #: The study a condition's evaluation belongs to, and the condition's name in it.
+    parent_id: Mapped[str | None] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), index=True)
+    condition: Mapped[str | None] = mapped_column(String(100))
     created_at: Mapped[datetime] = mapped_column(default=utc_now)
     started_at: Mapped[datetime | None]
     finished_at: Mapped[datetime | None]

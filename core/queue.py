@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from celery import Celery
+from celery import Celery, group
 from kombu import Queue
 
 from core.settings import WORKER_QUEUE_NAMES, Settings
@@ -82,6 +82,11 @@ class JobQueue:
     def enqueue(self, job_id: str, queue: str = DEFAULT_QUEUE) -> None:
         """Send ``run_job(job_id)``; call it only after the job's row is committed."""
         self.app.send_task(RUN_JOB, args=[job_id], queue=queue)
+
+    def enqueue_all(self, job_ids: list[str], queue: str = DEFAULT_QUEUE) -> None:
+        """Send ``run_job`` for each of ``job_ids`` as one Celery group, so that every worker consuming the queue
+        takes a share (a study's conditions); call it only after the jobs' rows are committed."""
+        group(self.app.signature(RUN_JOB, args=[job_id], queue=queue) for job_id in job_ids).apply_async()
 
     def close(self) -> None:
         """Close the app's broker connections."""

@@ -93,6 +93,41 @@ def _evaluate(args: argparse.Namespace) -> None:
     )
 
 
+def _study(args: argparse.Namespace) -> None:
+    import tomllib
+
+    from sim.studies.run import run_study
+    from sim.studies.spec import expand
+
+    study_file, out = Path(args.study), Path(args.out)
+    if not study_file.is_file():
+        raise FileNotFoundError(f"no study file {study_file}")
+    try:
+        study = tomllib.loads(study_file.read_text())
+    except tomllib.TOMLDecodeError as error:
+        raise ValueError(f"{study_file} is not valid TOML: {error}") from None
+    plan = expand(study)
+    for condition in plan.conditions:
+        # On this machine a user is a shipped name or a run folder, a device a file beside the study.
+        user = str(condition.evaluation["user"]).removeprefix("shipped:")
+        condition.evaluation["user"] = str((study_file.parent / user).resolve()) if "/" in user else user
+        device = condition.evaluation.get("device")
+        if isinstance(device, dict) and isinstance(device.get("path"), str):
+            path = (study_file.parent / device["path"]).resolve()
+            if not path.is_file():
+                raise FileNotFoundError(f"condition {condition.name!r}: no device file {path}")
+            device["path"] = str(path)
+    print(f"{len(plan.conditions)} conditions, {args.workers} at a time", file=sys.stderr)
+    analysis = run_study(plan, out, workers=args.workers,
+                         progress=lambda name, what: print(f"{name}: {what}", file=sys.stderr, flush=True))  # fmt: skip
+    for comparison in analysis["comparisons"]:
+        print(comparison["metrics"]["trial_time_s"]["sentence"])
+    failed = analysis["failed_conditions"]
+    if failed:
+        print(f"simuser: warning: {len(failed)} condition(s) failed: {', '.join(failed)}", file=sys.stderr)
+    print(f"results in {out} (report.html, report.pdf, analysis.json, trials.csv, trials.parquet)")
+
+
 def _three_numbers(text: str) -> tuple[float, float, float]:
     try:
         x, y, z = (float(part) for part in text.split(","))
@@ -187,6 +222,14 @@ def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = 
     evaluate.add_argument("--out", required=True, help="folder for the results")
     evaluate.set_defaults(run=_evaluate)
 
+    study = commands.add_parser("study", help="compare interface variants or placements: a design study (TOML)")
+    study.add_argument(
+        "study", metavar="STUDY", help="study file (TOML): conditions and/or a grid; see docs/studies.md"
+    )
+    study.add_argument("--out", required=True, help="folder for the conditions' results, the analysis and the report")
+    study.add_argument("--workers", type=int, default=1, help="conditions evaluated at once (default 1)")
+    study.set_defaults(run=_study)
+
     curve = commands.add_parser("curve", help="success rate of every checkpoint of a run (writes curve.csv)")
     curve.add_argument("run_dir", metavar="RUN", help="a run folder")
     curve.add_argument("--episodes", type=int, default=10, help="episodes per checkpoint (default 10)")
@@ -202,6 +245,8 @@ def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = 
     args = parser.parse_args(argv)
     if args.command == "bench" and (args.seconds <= 0 or args.envs < 1):
         parser.error("--seconds must be positive and --envs at least 1")
+    if args.command == "study" and args.workers < 1:
+        parser.error("--workers must be at least 1")
     try:
         args.run(args)
     except (RenderingUnavailable, ValueError, FileNotFoundError) as error:

@@ -18,7 +18,8 @@ from typing import Any, cast
 from sqlalchemy import ColumnElement, CursorResult, select, update
 from sqlalchemy.orm import Session
 
-from core.models import Job, JobStatus, utc_now
+from core import studies
+from core.models import Job, JobKind, JobStatus, utc_now
 
 logger = logging.getLogger(__name__)
 
@@ -39,6 +40,8 @@ class Claim:
     progress: dict[str, Any]
     attempt: int
     device_id: str | None = None
+    #: The study this job is a condition of.
+    parent_id: str | None = None
 
 
 class Standing(StrEnum):
@@ -98,6 +101,10 @@ def claim_job(session: Session, job_id: str, *, worker: str) -> Claim | None:
         # A finished or cancelled job, or a duplicate delivery of one that another start holds.
         logger.info("job %s is %s; leaving it alone", job_id, job.status)
         return None
+    if job.kind == JobKind.STUDY and not studies.all_ended(studies.conditions(session, job_id)):
+        # Sent early (a duplicate): the study compares its conditions once they have all ended.
+        logger.info("study %s still has conditions to run; leaving it queued", job_id)
+        return None
     now = utc_now()
     progress = {**job.progress, WORKER_KEY: worker, UPDATED_AT_KEY: now.isoformat()}
     attempt = job.attempts + 1
@@ -113,7 +120,7 @@ def claim_job(session: Session, job_id: str, *, worker: str) -> Claim | None:
     if claimed != 1:
         logger.info("job %s was taken or cancelled while being claimed", job_id)
         return None
-    return Claim(job.id, job.owner_id, job.kind, dict(job.config), progress, attempt, job.device_id)
+    return Claim(job.id, job.owner_id, job.kind, dict(job.config), progress, attempt, job.device_id, job.parent_id)
 
 
 def heartbeat(session: Session, claim: Claim, progress: dict[str, Any]) -> Standing:

@@ -4,7 +4,8 @@ cancelling ones).
 A broker gives an unacknowledged message back when the connection of a dead worker closes, or, for Redis,
 after its visibility timeout, which exceeds the hard time limit (hours); the embedded broker never does
 after a SIGKILL. The job rows' heartbeats tell sooner and for every broker, so each worker's main process
-sweeps them. A requeued training job resumes from its last checkpoint.
+sweeps them. A requeued training job resumes from its last checkpoint. A study whose conditions have all ended
+but that no worker took is sent again.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Any, ClassVar
 from celery import bootsteps
 from sqlalchemy.exc import SQLAlchemyError
 
+from core import studies
 from core.queue import JobQueue
 from worker.app import WorkerApp
 from worker.jobs import finish_lost_cancellations, requeue_lost_jobs, unqueue
@@ -69,5 +71,12 @@ def sweep_lost_jobs(app: WorkerApp, node: str) -> None:
                     logger.exception("could not requeue job %s; the next sweep tries again", job_id)
                     unqueue(session, job_id)
             finish_lost_cancellations(session, lost_after_s=settings.job_lost_after_s)
+            for study_id in studies.waiting_studies(session, idle_s=settings.job_lost_after_s):
+                # Its last condition ended long ago, yet no worker took the study: its message was lost.
+                logger.warning("study %s: its conditions have ended; sending it again", study_id)
+                try:
+                    queue.enqueue(study_id)
+                except Exception:
+                    logger.exception("could not send study %s; the next sweep tries again", study_id)
     except SQLAlchemyError:
         logger.exception("the sweep for lost jobs could not reach the database")

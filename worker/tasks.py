@@ -22,14 +22,16 @@ from celery.exceptions import SoftTimeLimitExceeded, TimeLimitExceeded
 from sqlalchemy.exc import OperationalError, SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
+from core import studies
 from core.job_config import request_problems
 from core.job_files import MODEL, JobFiles
 from core.models import Device, Job, JobKind, JobStatus
-from core.queue import RUN_JOB
+from core.queue import RUN_JOB, JobQueue
 from core.storage import PREVIEW_SUFFIX, ArtifactStore
 from sim.config import ConfigError, RunConfig, from_mapping
 from sim.evaluation import evaluate
 from sim.monitor import EvaluationStopped
+from sim.studies.run import ConditionResults, compare_conditions
 from sim.training import Progress, train
 from sim.user import SHIPPED_USERS, latest_checkpoint, shipped_users
 from worker.app import WorkerApp
@@ -161,6 +163,8 @@ def run_job(self: JobTask, job_id: str) -> None:
         try:
             if claim.kind == JobKind.TRAIN:
                 stopped = _train(claim, files, beat, sessions, app.settings.artifacts_dir)
+            elif claim.kind == JobKind.STUDY:
+                _compare(claim, files, beat, sessions, app.settings.artifacts_dir)
             else:
                 _evaluate(claim, files, beat, sessions, app.settings.artifacts_dir)
         except (_Stopped, EvaluationStopped):
@@ -179,7 +183,13 @@ def run_job(self: JobTask, job_id: str) -> None:
         return
     with sessions() as session:
         ended = finish(session, claim, status, beat.progress(), error)
-    logger.info("job %s ended %s%s", claim.job_id, ended, f": {error}" if error else "")
+        logger.info("job %s ended %s%s", claim.job_id, ended, f": {error}" if error else "")
+        if (
+            ended is not None
+            and claim.parent_id is not None
+            and studies.send_if_ready(session, JobQueue(app), claim.parent_id)
+        ):
+            logger.info("study %s: its last condition has ended; comparing them", claim.parent_id)
 
 
 def _hand_back(sessions: sessionmaker[Session], claim: Claim, progress: dict[str, Any]) -> bool:
@@ -273,6 +283,28 @@ def _evaluate(
     # The compiled scene is tens of megabytes and the same for every evaluation of a user on a device: kept once.
     ArtifactStore(artifacts_dir).share(files.result(MODEL))
     beat.record(trials=summary["trials"], success_rate=summary["success_rate"])
+
+
+def _compare(
+    claim: Claim, files: JobFiles, beat: Heartbeat, sessions: sessionmaker[Session], artifacts_dir: Path
+) -> None:
+    """Compare the study's conditions that succeeded (statistics, report, tidy trials) into its results folder."""
+    planned = {entry["job_id"]: entry for entry in claim.config.get("conditions", [])}
+    with sessions() as session:
+        jobs = [(job.id, job.status, job.error) for job in studies.conditions(session, claim.job_id)]
+    ended = []
+    for job_id, status, error in jobs:
+        entry = planned.get(job_id, {})
+        name, parameters = str(entry.get("name", job_id)), dict(entry.get("parameters") or {})
+        results = JobFiles.of(artifacts_dir, job_id).results_dir if status == JobStatus.SUCCEEDED else None
+        reason = None if results is not None else (error or f"it was {status}")
+        ended.append(ConditionResults(name, parameters, results, reason))
+    beat.record(conditions_succeeded=sum(c.results_dir is not None for c in ended), conditions=len(ended))
+    if files.results_dir.exists():
+        shutil.rmtree(files.results_dir)
+    seed = int(claim.config.get("seed", 0))
+    analysis = compare_conditions(files.results_dir, ended, baseline=claim.config.get("baseline"), seed=seed)
+    beat.record(comparisons=len(analysis["comparisons"]), failed_conditions=sorted(analysis["failed_conditions"]))
 
 
 def _copy_device(device_id: str | None, sessions: sessionmaker[Session], artifacts_dir: Path, folder: Path) -> Path:

@@ -16,6 +16,8 @@ from pathlib import Path
 from typing import Any
 from uuid import UUID
 
+import numpy as np
+from scipy.spatial.transform import Rotation
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
@@ -51,6 +53,9 @@ RESULT_FILES = {
 #: Sites named so are pointing targets (`sim.tasks.pointing.TARGET_SITE_PREFIX`; the server does not import sim).
 TARGET_SITE_PREFIX = "target"
 _FINISHED = (JobStatus.SUCCEEDED, JobStatus.FAILED, JobStatus.CANCELLED)
+#: The farthest the fingertip gets from the shoulder: 0.79 m over 3000 random joint angles within their ranges
+#: (measured with `sim.body`'s arm, which the server does not import). A device wholly beyond it cannot be touched.
+ARM_REACH_M = 0.8
 
 
 @dataclass(frozen=True)
@@ -179,6 +184,15 @@ def submit_evaluate_job(
     """Store an evaluation of a shipped user or of one of the owner's succeeded training jobs within the owner's
     quotas, then enqueue it; its variant, device placement and task parameters are checked against the user's
     task as ``catalog`` describes it (`TasksUnavailable` when it cannot)."""
+    job = prepare_evaluate_job(session, catalog, owner_id=owner_id, task=task)
+    quotas.check_job(
+        session, limits.artifacts_dir, owner_id, limits.quotas, kind=JobKind.EVALUATE, episodes=task.episodes
+    )
+    return _submit(session, queue, job)
+
+
+def prepare_evaluate_job(session: Session, catalog: TaskCatalog, *, owner_id: int, task: EvaluateTaskIn) -> Job:
+    """The evaluation job ``task`` asks for, checked (see `submit_evaluate_job`) but neither stored nor sent."""
     source_id = task.training_job_id
     if source_id is not None:
         trained = dict(_succeeded_training(session, owner_id, source_id).config)
@@ -204,11 +218,8 @@ def submit_evaluate_job(
         device_id = str(task.device.id)
         _check_device_targets(session, owner_id, device_id, task)
         config["device"] = resolved_placement(described, config["device"])
-    quotas.check_job(
-        session, limits.artifacts_dir, owner_id, limits.quotas, kind=JobKind.EVALUATE, episodes=task.episodes
-    )
-    job = Job(owner_id=owner_id, kind=JobKind.EVALUATE.value, config=config, device_id=device_id)
-    return _submit(session, queue, job)
+        _check_reach(session, device_id, config["device"])
+    return Job(owner_id=owner_id, kind=JobKind.EVALUATE.value, config=config, device_id=device_id)
 
 
 def _check_applicable(task: EvaluateTaskIn, described: TaskOut, tasks: Sequence[TaskOut]) -> None:
@@ -257,6 +268,27 @@ def _check_device_targets(session: Session, owner_id: int, device_id: str, task:
         raise JobRejected(
             f"device {device_id} has no site named {TARGET_SITE_PREFIX}*; name its target sites so, or list them in "
             f"device.target_sites (its sites: {listed})"
+        )
+
+
+def nearest_point_m(device: Device, placement: dict[str, Any]) -> float:
+    """How far from the shoulder the nearest point of the device's box is, placed as ``placement`` says."""
+    rotation = Rotation.from_euler("XYZ", placement["euler_deg"], degrees=True)  # MJCF's euler: rotating x, y, z
+    position = np.asarray(placement["position_m"], dtype=float)
+    low, high = (np.asarray(device.summary[key], dtype=float) for key in ("bbox_min_m", "bbox_max_m"))
+    shoulder = rotation.inv().apply(-position)  # the shoulder in the device's frame
+    return float(np.linalg.norm(shoulder - np.clip(shoulder, low, high)))
+
+
+def _check_reach(session: Session, device_id: str, placement: dict[str, Any]) -> None:
+    """The device must come within the arm's reach somewhere: `JobRejected` saying how far off it is."""
+    device = session.get(Device, device_id)
+    assert device is not None
+    distance = nearest_point_m(device, placement)
+    if distance > ARM_REACH_M:
+        raise JobRejected(
+            f"device {device_id} placed at position_m {list(placement['position_m'])} is out of reach: its nearest "
+            f"point is {distance:.2f} m from the shoulder, the arm reaches {ARM_REACH_M:g} m; move it closer"
         )
 
 
@@ -331,6 +363,8 @@ def cancel_job(session: Session, owner_id: int, job_id: str) -> Job:
 
 def _results(session: Session, artifacts_dir: Path, owner_id: int, job_id: str) -> JobFiles:
     job = get_job(session, owner_id, job_id)
+    if job.kind == JobKind.STUDY:
+        raise ResultNotFound(f"job {job_id} is a study; its results are at /api/v1/studies/{job_id}/results/<name>")
     if job.kind != JobKind.EVALUATE:
         raise ResultNotFound(
             f"job {job_id} is a training job; evaluate it with a job of kind 'evaluate' and task.user = its id"

@@ -92,7 +92,7 @@ def check_job(
     training_steps: int = 0,
 ) -> None:
     """`QuotaExceeded` when a new job of ``kind`` would pass one of the user's quotas."""
-    if kind == JobKind.EVALUATE and episodes > quotas.episodes_per_job:
+    if kind in (JobKind.EVALUATE, JobKind.STUDY) and episodes > quotas.episodes_per_job:
         raise QuotaExceeded(f"episodes quota: at most {quotas.episodes_per_job:,} episodes a job, not {episodes:,}")
     if kind == JobKind.TRAIN and training_steps > quotas.training_steps_per_job:
         raise QuotaExceeded(
@@ -105,6 +105,8 @@ def check_job(
         .where(
             (Job.owner_id == owner_id)
             & ((Job.status == JobStatus.QUEUED.value) | (Job.status == JobStatus.RUNNING.value))
+            # A study counts once, as the one submission it is: its conditions are its parts.
+            & Job.parent_id.is_(None)
         )
     )
     if (active or 0) >= quotas.active_jobs:
