@@ -137,6 +137,41 @@ def submit_study(
     return parent
 
 
+def power_estimate(
+    session: Session,
+    artifacts_dir: Path,
+    owner_id: int,
+    pilot_job_id: str,
+    *,
+    difference_s: float,
+    alpha: float,
+    power: float,
+    timeout_s: float,
+) -> dict[str, Any]:
+    """Episodes per condition to detect ``difference_s`` in mean trial time, from the owner's succeeded evaluation
+    ``pilot_job_id`` (``python -m sim.studies.power`` in a child process). `JobRejected` for an unusable pilot."""
+    pilot = session.get(Job, pilot_job_id)
+    if pilot is None or pilot.owner_id != owner_id or pilot.kind != JobKind.EVALUATE:
+        raise JobRejected(f"pilot: no evaluation job {pilot_job_id} in your account")
+    if pilot.status != JobStatus.SUCCEEDED:
+        raise JobRejected(f"pilot: evaluation job {pilot_job_id} is {pilot.status}; use it once it has succeeded")
+    results_dir = JobFiles.of(artifacts_dir, pilot.id).results_dir
+    request = {"results_dir": str(results_dir), "difference_s": difference_s, "alpha": alpha, "power": power}
+    try:
+        child = run_child(python_module("sim.studies.power"), stdin=json.dumps(request).encode(), timeout_s=timeout_s)
+    except ChildTimedOut:
+        raise JobCheckFailed(f"the power estimate did not finish within {timeout_s:g} s") from None
+    errors = child.stderr_lines()
+    if child.returncode == 1 and errors and errors[-1].startswith(CHECKER_ERROR_PREFIX):
+        raise JobRejected(f"pilot {pilot_job_id}: {errors[-1].removeprefix(CHECKER_ERROR_PREFIX)}")
+    if child.returncode != 0:
+        logger.error("power estimate exited with %s: %s", child.returncode, "\n".join(errors[-20:]))
+        raise JobCheckFailed(f"the power estimate failed (exit status {child.returncode})")
+    estimate = json.loads(child.stdout)
+    assert isinstance(estimate, dict)
+    return estimate
+
+
 def get_study(session: Session, owner_id: int, study_id: str) -> tuple[Job, Sequence[Job]]:
     """The owner's study job and its conditions' jobs; another user's study reads as missing."""
     study = session.get(Job, study_id)

@@ -188,3 +188,25 @@ def test_a_condition_that_fails_fails_alone_and_cancel_stops_the_rest(stack: Sta
         assert client.post(f"/api/v1/studies/{study['id']}/cancel").status_code == 409
         unready = client.get(f"/api/v1/studies/{long['id']}/results/analysis")
         assert unready.status_code == 409 and "cancelled" in unready.json()["detail"]
+
+
+@pytest.mark.slow
+def test_the_power_estimate_uses_a_pilots_between_episode_variance(stack: Stack) -> None:
+    # Random targets: on the panel's two sites every deterministic episode would be the same.
+    evaluation = {"user": "shipped:pointing", "episodes": 4, "rate_hz": 20, "task_params": {"targets_per_episode": 3}}
+    pilot = stack.submit(stack.alice, "evaluate", evaluation)
+    assert stack.wait_until_finished(stack.alice, pilot["id"], timeout_s=180)["status"] == "succeeded"
+    with stack.server.client(stack.alice) as client:
+        query = {"pilot": pilot["id"], "difference_ms": 100}
+        small = client.get("/api/v1/studies/power", params=query)
+        assert small.status_code == 200, small.text
+        large = client.get("/api/v1/studies/power", params={**query, "difference_ms": 400}).json()
+        estimate = small.json()
+        assert estimate["pilot_episodes"] == 4 and estimate["sd_s"] > 0
+        # A smaller difference needs more episodes; the sentence says how many.
+        assert estimate["episodes"] >= large["episodes"] >= 2
+        assert f"needs {estimate['episodes']} episodes per condition" in estimate["sentence"]
+        bobs = client.get("/api/v1/studies/power", params=query, headers={"Authorization": f"Bearer {stack.bob}"})
+        assert bobs.status_code == 422 and "no evaluation job" in bobs.json()["detail"]
+        zero = client.get("/api/v1/studies/power", params={**query, "difference_ms": 0})
+        assert zero.status_code == 422

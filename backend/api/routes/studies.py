@@ -41,6 +41,7 @@ _MEDIA_TYPES = {
     "trials.parquet": ("application/vnd.apache.parquet", True),
 }
 _PLOT_NAME = r"[A-Za-z0-9_-]{1,100}"
+_PILOT_REFUSED = "The pilot is not a succeeded evaluation of yours, or has too few episodes; the detail says which."
 _RESULT_NAMES = "analysis, report.html, report.pdf, trials.csv, trials.parquet or plots/<name> (an SVG)"
 
 
@@ -124,6 +125,34 @@ def list_studies(
         found, conditions = studies.get_study(session, user.id, study.id)
         listed.append(_out(found, conditions, []))
     return listed
+
+
+@router.get(
+    "/power",
+    responses={
+        422: {"model": ErrorOut, "description": _PILOT_REFUSED},
+        503: {"model": ErrorOut, "description": "The estimate could not be computed."},
+    },
+)
+def power_estimate(
+    session: SessionDep,
+    settings: SettingsDep,
+    user: CurrentUser,
+    pilot: Annotated[UUID, Query(description="A succeeded evaluation job of yours: the pilot whose variance is used.")],
+    difference_ms: Annotated[float, Query(gt=0, le=60_000, description="The difference in mean trial time to detect.")],
+    power: Annotated[float, Query(gt=0, lt=1)] = 0.8,
+    alpha: Annotated[float, Query(gt=0, lt=1)] = 0.05,
+) -> dict[str, Any]:
+    """How many episodes per condition a study needs to detect ``difference_ms`` in mean trial time, from the
+    pilot's between-episode variance (a paired t-test over episodes; statsmodels' TTestPower)."""
+    try:
+        return studies.power_estimate(session, settings.artifacts_dir, user.id, str(pilot),
+                                      difference_s=difference_ms / 1000, alpha=alpha, power=power,
+                                      timeout_s=settings.job_config_check_timeout_s)  # fmt: skip
+    except JobRejected as error:
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from error
+    except JobCheckFailed as error:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from error
 
 
 @router.get("/{study_id}", responses=_NOT_FOUND)
