@@ -17,7 +17,13 @@ from worker.recovery import LostJobSweeper
 from worker.supervise import EXIT_BAD_SETTINGS
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    """``--hostname NAME@%h`` names the worker (Celery's node name; default ``celery@<host>``): each of several
+    workers on one machine needs its own."""
+    extra = list(sys.argv[1:] if argv is None else argv)
+    if extra and (len(extra) != 2 or extra[0] != "--hostname"):
+        print("simuser: error: python -m worker takes only --hostname NAME@%h", file=sys.stderr)
+        return EXIT_BAD_SETTINGS
     try:
         settings = load_settings()
     except SettingsError as error:
@@ -28,6 +34,7 @@ def main() -> int:
     app.steps["worker"].add(LivenessBeat)
     install_graceful_stop()
     arguments = ["worker", "--concurrency=1", "--pool=prefork", f"--queues={settings.worker_queues}", "--loglevel=INFO"]
+    arguments += [f"--hostname={extra[1]}"] if extra else []
     if settings.redis_url is None:
         # Worker-to-worker messages need broadcast, which the embedded broker lacks.
         arguments += ["--without-gossip", "--without-mingle", "--without-heartbeat"]
