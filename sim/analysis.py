@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -464,3 +465,46 @@ def joint_angle_spread(angles_rad: npt.ArrayLike, names: Sequence[str]) -> dict[
     return {
         name: {"p5": float(low[i]), "median": float(median[i]), "p95": float(high[i])} for i, name in enumerate(names)
     }
+
+
+RADIUS_BANDS_M = ((0.0, 0.02), (0.02, 0.05), (0.05, 0.10), (0.10, math.inf))
+"""Target-radius bands of the per-band table: real keys and buttons (under 2 cm), small targets, and the
+paper's range in two halves."""
+
+
+def _band_label(low: float, high: float) -> str:
+    if low == 0:
+        return f"under {high * 100:g} cm"
+    return f"{low * 100:g} cm and over" if math.isinf(high) else f"{low * 100:g}-{high * 100:g} cm"
+
+
+def radius_band_table(
+    radius_m: npt.ArrayLike,
+    hit: npt.ArrayLike,
+    movement_time_s: npt.ArrayLike,
+    trial_time_s: npt.ArrayLike,
+    overshoot_m: npt.ArrayLike,
+) -> list[dict[str, Any]]:
+    """Per target-radius band (`RADIUS_BANDS_M`) with trials: their count, success rate, mean movement time of the
+    hits, mean trial time, and the hits' mean overshoot (how far past the target's centre, along the path, the
+    fingertip went; NaN where a hit has none measured, as the first of an episode)."""
+    radius, hits = np.asarray(radius_m, float), np.asarray(hit, bool)
+    movement, trial, overshoot = (np.asarray(values, float) for values in (movement_time_s, trial_time_s, overshoot_m))
+    table = []
+    for low, high in RADIUS_BANDS_M:
+        inside = (radius >= low) & (radius < high)
+        if not inside.any():
+            continue
+        hit_here = inside & hits
+        measured = hit_here & ~np.isnan(overshoot)
+        table.append({
+            "band": _band_label(low, high),
+            "radius_min_m": low,
+            "radius_max_m": None if math.isinf(high) else high,
+            "trials": int(inside.sum()),
+            "success_rate": float(hit_here.sum() / inside.sum()),
+            "mean_movement_time_s": float(movement[hit_here].mean()) if hit_here.any() else None,
+            "mean_trial_time_s": float(trial[inside].mean()),
+            "mean_overshoot_m": float(overshoot[measured].mean()) if measured.any() else None,
+        })  # fmt: skip
+    return table

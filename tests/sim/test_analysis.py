@@ -258,3 +258,21 @@ def test_peak_velocity_per_width_bin_widest_first():
     assert (wide.mean_time_to_peak_s, narrow.mean_time_to_peak_s) == (pytest.approx(0.1), pytest.approx(0.2))
     with pytest.raises(ValueError, match="one width per projection"):
         peak_velocity_by_width(projections, [0.1])
+
+
+def test_the_radius_band_table_counts_and_averages_each_band():
+    from sim.analysis import radius_band_table
+
+    table = radius_band_table(
+        radius_m=[0.01, 0.015, 0.03, 0.12, 0.12],
+        hit=[1, 0, 1, 1, 1],
+        movement_time_s=[0.9, 4.0, 0.6, 0.3, 0.5],
+        trial_time_s=[1.4, 4.0, 1.1, 0.8, 1.0],
+        overshoot_m=[0.002, np.nan, np.nan, 0.01, 0.03],
+    )
+    assert [band["band"] for band in table] == ["under 2 cm", "2-5 cm", "10 cm and over"]
+    small, medium, large = table
+    assert (small["trials"], small["success_rate"], small["mean_movement_time_s"]) == (2, 0.5, 0.9)
+    assert small["mean_trial_time_s"] == pytest.approx(2.7) and small["mean_overshoot_m"] == pytest.approx(0.002)
+    assert medium["mean_overshoot_m"] is None and medium["radius_max_m"] == 0.05
+    assert large["mean_overshoot_m"] == pytest.approx(0.02) and large["radius_max_m"] is None

@@ -177,7 +177,8 @@ def _analyse(rows: list[dict[str, Any]], recorder: StepRecorder, plot_dir: Path)
     steps = {key: np.asarray(value) for key, value in recorder.steps.items()}
     results["joint_angles_deg"] = analysis.joint_angle_spread(steps["joint_angles_rad"], INDEPENDENT_JOINTS)
     projections, widths, comparisons = [], [], []
-    for row in rows:
+    overshoot = np.full(len(rows), np.nan)
+    for index, row in enumerate(rows):
         if not row["hit"] or row["trial"] == 0:
             continue
         in_trial = (steps["episode"] == row["episode"]) & (steps["trial"] == row["trial"])
@@ -186,11 +187,16 @@ def _analyse(rows: list[dict[str, Any]], recorder: StepRecorder, plot_dir: Path)
         start = np.array([row["start_x"], row["start_y"], row["start_z"]])
         target = np.array([row["target_x"], row["target_y"], row["target_z"]])
         projection = analysis.project_trajectory(trajectory, start, target)
+        overshoot[index] = max(0.0, float(projection.position.max()) - 1.0) * projection.distance_m
         entry = analysis.first_entry_index(trajectory, target, row["width_m"] / 2)
         projections.append(projection)
         widths.append(row["width_m"])
         if entry is not None and entry >= 1:
             comparisons.append((row["movement_time_s"], analysis.compare_minimum_jerk(projection, entry)))
+    if rows:
+        results["by_radius_band"] = analysis.radius_band_table(
+            table.width_m / 2, table.hit, table.movement_time_s, [row["trial_time_s"] for row in rows], overshoot
+        )
     if projections:
         plot_projected_by_width(analysis.mean_projection_by_width(projections, widths), plot_dir)
         results["peak_velocity_by_width"] = [
