@@ -12,18 +12,20 @@ export class ApiError extends Error {
   }
 }
 
-/** FastAPI's `detail`: a string, or (for a malformed request) a list of {loc, msg}; as one readable line. */
-function detailText(detail) {
-  if (typeof detail === 'string') return detail;
+/** FastAPI's `detail`: a string, or (for a malformed request) a list of {loc, msg}; as readable lines, one a problem. */
+export function detailLines(detail) {
+  if (typeof detail === 'string') return [detail];
   if (Array.isArray(detail)) {
-    return detail
-      .map((item) => {
-        const where = (item.loc ?? []).filter((part) => part !== 'body').join('.');
-        return where ? `${where}: ${item.msg}` : item.msg;
-      })
-      .join('; ');
+    return detail.map((item) => {
+      const where = (item.loc ?? []).filter((part) => part !== 'body').join('.');
+      return where ? `${where}: ${item.msg}` : item.msg;
+    });
   }
-  return detail == null ? '' : JSON.stringify(detail);
+  return detail == null ? [] : [JSON.stringify(detail)];
+}
+
+function detailText(detail) {
+  return detailLines(detail).join('; ');
 }
 
 export function getToken() {
@@ -164,6 +166,12 @@ async function download(path, filename) {
   return data;
 }
 
+/** `path` with the query's set values (empty strings and null left out) as its search part. */
+function withQuery(path, query) {
+  const search = new URLSearchParams(Object.entries(query).filter(([, value]) => value !== '' && value != null)).toString();
+  return search ? `${path}?${search}` : path;
+}
+
 export const api = {
   me: (token) => json('GET', '/me', { token }),
   trainedUsers: () => json('GET', '/trained-users'),
@@ -176,11 +184,7 @@ export const api = {
   deleteDevice: (id) => json('DELETE', `/devices/${id}`),
   devicePreview: (id) => blob(`/devices/${id}/preview.png`),
 
-  jobs: (query = {}) => {
-    const params = new URLSearchParams(Object.entries(query).filter(([, value]) => value !== '' && value != null));
-    const search = params.toString();
-    return json('GET', search ? `/jobs?${search}` : '/jobs');
-  },
+  jobs: (query = {}) => json('GET', withQuery('/jobs', query)),
   job: (id) => json('GET', `/jobs/${id}`),
   submitJob: (body) => json('POST', '/jobs', { json: body }),
   cancelJob: (id) => json('POST', `/jobs/${id}/cancel`),
@@ -189,4 +193,15 @@ export const api = {
   plot: (id, name) => blob(`/jobs/${id}/plots/${name}.svg`),
   replay: (id) => json('POST', `/jobs/${id}/replay`),
   download: (id, file, filename) => download(`/jobs/${id}/${file}`, filename),
+
+  studies: () => json('GET', '/studies'),
+  study: (id) => json('GET', `/studies/${id}`),
+  submitStudy: (body) => json('POST', '/studies', { json: body }),
+  cancelStudy: (id) => json('POST', `/studies/${id}/cancel`),
+  /** Episodes per condition to detect a difference, from a pilot evaluation: {pilot, difference_ms, power?}. */
+  power: (query) => json('GET', withQuery('/studies/power', query)),
+  studyAnalysis: (id) => json('GET', `/studies/${id}/results/analysis`),
+  /** A study's plot as SVG text, to be inlined. */
+  studyPlot: async (id, name) => (await send('GET', `/studies/${id}/results/plots/${name}`)).text(),
+  studyDownload: (id, file, filename) => download(`/studies/${id}/results/${file}`, filename),
 };
