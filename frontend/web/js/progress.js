@@ -1,6 +1,6 @@
 // What a job's progress means for the pages: fraction done, ETA, the figures worth showing.
 
-import { plural } from './format.js';
+import { dateTime, plural, shortId } from './format.js';
 
 export const ACTIVE_STATUSES = new Set(['queued', 'running', 'cancelling']);
 
@@ -74,4 +74,9 @@ export function describeJob(job) {
   const start = config.training?.init_from ? ` from ${config.training.init_from}` : '';
   const variant = config.task_params?.variant ? `, ${config.task_params.variant} targets` : '';
   return `train ${config.task ?? 'pointing'}${start}${variant}: ${Number.isFinite(steps) ? steps.toLocaleString('en') : '?'} steps`;
+}
+
+/** A finished job as a choice in a list: its short id, what it ran and when it ended. */
+export function jobLabel(job) {
+  return `${shortId(job.id)}: ${describeJob(job)} (${dateTime(job.finished_at)})`;
 }

@@ -73,3 +73,27 @@ export function poll(task, intervalS, signal, onError = () => {}) {
   signal.addEventListener('abort', () => clearTimeout(timer));
   timer = setTimeout(run, intervalS * 1000);
 }
+
+/**
+ * Follow something that runs until it ends (a job, a study), from its first answer `first`: `show(it, refresh)`
+ * now and after each `load()` (every `intervalS` seconds while `active(it)`; `refresh` loads it at once), and
+ * `onEnd(it)` when a load finds it ended. A failed load is noticed as "`what` could not be updated".
+ */
+export function follow(first, { load, show, active, onEnd, intervalS, signal, what }) {
+  let current = first;
+  const refresh = async () => {
+    const wasActive = active(current);
+    current = await load();
+    if (signal.aborted) return;
+    show(current, refresh);
+    if (wasActive && !active(current)) onEnd(current);
+  };
+  show(current, refresh);
+  if (!active(current)) return;
+  const stop = new AbortController();
+  signal.addEventListener('abort', () => stop.abort());
+  poll(async () => {
+    await refresh();
+    if (!active(current)) stop.abort();
+  }, intervalS, stop.signal, (error) => notice(`${what} could not be updated: ${error.message}`));
+}

@@ -2,8 +2,8 @@
 
 import { api } from '../api.js';
 import { field, h, replace } from '../dom.js';
-import { dateTime, shortId } from '../format.js';
-import { describeJob } from '../progress.js';
+import { shortId } from '../format.js';
+import { jobLabel } from '../progress.js';
 import { PLOTS, headlineFigures, plotFigure } from '../results.js';
 import { navigate } from '../ui.js';
 
@@ -27,7 +27,7 @@ export async function renderCompare(root, { query, signal }) {
   const pick = (name, chosen) => {
     const select = h('select', { name },
       h('option', { value: '' }, 'Choose an evaluation'),
-      jobs.map((job) => h('option', { value: job.id, selected: job.id === chosen }, `${shortId(job.id)}: ${describeJob(job)} (${dateTime(job.finished_at)})`)));
+      jobs.map((job) => h('option', { value: job.id, selected: job.id === chosen }, jobLabel(job))));
     return select;
   };
   const first = pick('a', query.get('a'));

@@ -6,8 +6,8 @@ import { h, keepFocus, replace } from '../dom.js';
 import { dateTime, shortId } from '../format.js';
 import { describeJob, isActive } from '../progress.js';
 import { PLOTS, figuresList, plotFigure, simulationWarning } from '../results.js';
-import { actionButton, notice, poll } from '../ui.js';
-import { metricsLine, progressBlock, statusBadge } from '../widgets.js';
+import { actionButton, follow, notice } from '../ui.js';
+import { cancelButton, downloadButtons, metricsLine, progressBlock, statusBadge } from '../widgets.js';
 import { trialsTable } from './trials.js';
 
 const POLL_S = 1.5;
@@ -35,30 +35,22 @@ export async function renderJob(root, { params: [jobId], signal }) {
   heading.textContent = `${job.kind === 'evaluate' ? 'Evaluation' : 'Training'} ${shortId(job.id)}`;
   document.title = `${heading.textContent} · simuser`;
 
-  const show = (current) => keepFocus(overview, () => replace(overview, ...overviewOf(current, refresh)));
-  const refresh = async () => {
-    const wasActive = isActive(job);
-    job = await api.job(jobId);
-    if (signal.aborted) return;
-    show(job);
-    if (wasActive && !isActive(job)) {
-      notice(`Job ${shortId(job.id)} ${job.status}.`);
-      showResults();
-    }
+  const showResults = (current) => {
+    if (current.kind === 'evaluate' && current.status === 'succeeded') renderResults(results, current, signal);
   };
-  const showResults = () => {
-    if (job.kind === 'evaluate' && job.status === 'succeeded') renderResults(results, job, signal);
-  };
-  show(job);
-  showResults();
-  if (isActive(job)) {
-    const stop = new AbortController();
-    signal.addEventListener('abort', () => stop.abort());
-    poll(async () => {
-      await refresh();
-      if (!isActive(job)) stop.abort();
-    }, POLL_S, stop.signal, (error) => notice(`The job's status could not be updated: ${error.message}`));
-  }
+  follow(job, {
+    load: () => api.job(jobId),
+    show: (current, refresh) => keepFocus(overview, () => replace(overview, ...overviewOf(current, refresh))),
+    active: isActive,
+    onEnd: (current) => {
+      notice(`Job ${shortId(current.id)} ${current.status}.`);
+      showResults(current);
+    },
+    intervalS: POLL_S,
+    signal,
+    what: "The job's status",
+  });
+  showResults(job);
 }
 
 function overviewOf(job, refresh) {
@@ -71,15 +63,11 @@ function overviewOf(job, refresh) {
   ];
   const actions = [];
   if (isActive(job) && job.status !== 'cancelling') {
-    actions.push(actionButton('Cancel job', async () => {
-      try {
-        await api.cancelJob(job.id);
-        notice(`Job ${shortId(job.id)} cancelled.`);
-      } catch (error) {
-        notice(`The job could not be cancelled: ${error.message}`);
-      }
-      await refresh();
-    }, { dataset: { focusKey: 'cancel' } }));
+    actions.push(cancelButton('Cancel job', `Job ${shortId(job.id)}`, {
+      cancel: () => api.cancelJob(job.id),
+      refresh,
+      attributes: { dataset: { focusKey: 'cancel' } },
+    }));
   }
   if (job.kind === 'train' && job.status === 'succeeded') {
     actions.push(h('a', { class: 'button primary', href: `#/jobs/new?user=${job.id}` }, 'Evaluate this user'));
@@ -107,16 +95,7 @@ async function renderResults(container, job, signal) {
     return;
   }
   if (signal.aborted) return;
-  const downloadError = h('p', { class: 'error', role: 'alert', hidden: true });
-  const downloads = DOWNLOADS.map(([file, label, name]) => actionButton(label, async () => {
-    downloadError.hidden = true;
-    try {
-      await api.download(job.id, file, `simuser-${shortId(job.id)}-${name}`);
-    } catch (error) {
-      downloadError.textContent = `${label} could not be downloaded: ${error.message}`;
-      downloadError.hidden = false;
-    }
-  }, { dataset: { download: file } }));
+  const downloads = downloadButtons(DOWNLOADS, (file, name) => api.download(job.id, file, `simuser-${shortId(job.id)}-${name}`));
   const replayButton = actionButton('Replay in 3D', () => openReplay(replayPanel, job, replayButton), { class: 'primary', dataset: { action: 'replay' } });
   replace(figures,
     h('h2', { id: 'figures-heading' }, 'Results'),
@@ -127,8 +106,7 @@ async function renderResults(container, job, signal) {
       replayButton,
       h('a', { class: 'button', href: `#/compare?a=${job.id}` }, 'Compare with another evaluation')),
     h('h3', {}, 'Downloads'),
-    h('div', { class: 'actions' }, downloads),
-    downloadError);
+    downloads);
   container.append(
     h('section', { class: 'card', 'aria-labelledby': 'plots-heading' },
       h('h2', { id: 'plots-heading' }, 'Plots'),

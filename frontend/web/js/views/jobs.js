@@ -4,8 +4,8 @@ import { api } from '../api.js';
 import { h, keepFocus, replace } from '../dom.js';
 import { dateTime, shortId } from '../format.js';
 import { describeJob, isActive } from '../progress.js';
-import { actionButton, notice, poll } from '../ui.js';
-import { metricsLine, progressBlock, statusBadge } from '../widgets.js';
+import { poll } from '../ui.js';
+import { cancelButton, metricsLine, progressBlock, statusBadge } from '../widgets.js';
 
 const PAGE_SIZE = 25;
 const POLL_S = 2;
@@ -71,15 +71,11 @@ export async function renderJobs(root, { query, signal }) {
 function jobRow(job, refresh) {
   const actions = [];
   if (isActive(job) && job.status !== 'cancelling') {
-    actions.push(actionButton('Cancel', async () => {
-      try {
-        await api.cancelJob(job.id);
-        notice(`Job ${shortId(job.id)} cancelled.`);
-      } catch (error) {
-        notice(`Job ${shortId(job.id)} could not be cancelled: ${error.message}`);
-      }
-      await refresh();
-    }, { 'aria-label': `Cancel job ${shortId(job.id)}`, dataset: { focusKey: `${job.id}:cancel` } }));
+    actions.push(cancelButton('Cancel', `Job ${shortId(job.id)}`, {
+      cancel: () => api.cancelJob(job.id),
+      refresh,
+      attributes: { 'aria-label': `Cancel job ${shortId(job.id)}`, dataset: { focusKey: `${job.id}:cancel` } },
+    }));
   }
   if (job.kind === 'evaluate' && job.status === 'succeeded') {
     actions.push(h('a', { class: 'button', href: `#/jobs/${job.id}`, dataset: { focusKey: `${job.id}:results` } }, 'Results'));

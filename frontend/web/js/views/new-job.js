@@ -6,69 +6,22 @@ import { api } from '../api.js';
 import { field, h, replace, uniqueId } from '../dom.js';
 import { shortId } from '../format.js';
 import {
-  DEVICE_VARIANT,
-  TARGET_SITE_PREFIX,
-  boundsOf,
-  defaultPlacement,
-  findTask,
-  parameterFields,
-  placementSchema,
-  propertiesOf,
-  requestLimits,
-  trainingVariants,
-} from '../schema.js';
+  DEFAULT_TASK,
+  numberInput,
+  parameterInputs,
+  parameterValues,
+  placementFields,
+  plainText,
+  schemaInput,
+  submitWhenValid,
+  taskOf,
+  userOption,
+} from '../form.js';
+import { DEVICE_VARIANT, TARGET_SITE_PREFIX, findTask, propertiesOf, requestLimits, trainingVariants } from '../schema.js';
 import { navigate, notice } from '../ui.js';
 import { validateEvaluateTask, validateTrainTask } from '../validate.js';
 
-/** A run config's task when it names none (as sim's RunConfig), and the task the form trains users for. */
-const DEFAULT_TASK = 'pointing';
-/** The task a trained user was trained for. */
-const taskOf = (user) => user?.config?.task ?? DEFAULT_TASK;
-
 const DEFAULT_TOTAL_STEPS = 1_000_000;
-
-function numberInput(value, attributes = {}) {
-  return h('input', { type: 'number', inputmode: 'decimal', value: String(value ?? ''), ...attributes });
-}
-
-/** A number input for a property of the API's schemas: its default, its bounds and a step of 1 or `step`. */
-function schemaInput(schema, name, step) {
-  return numberInput(schema.default, { name, step: schema.type === 'integer' ? 1 : step, ...boundsOf(schema) });
-}
-
-/** A target layout's hint: the variant's description without its reStructuredText quotes. */
-const plainText = (text) => (text ?? '').replaceAll('``', '');
-
-/** Three number inputs (x, y, z) in one fieldset, with one error slot for the group. */
-function vectorField(legend, values, axisLabels, { hint, step, min, max }) {
-  const inputs = values.map((value) => numberInput(value, { step, min, max, class: 'short' }));
-  const errorNode = h('p', { class: 'field-error', id: uniqueId('vector-error'), hidden: true });
-  const group = h('fieldset', { class: 'vector' },
-    h('legend', {}, legend),
-    hint ? h('p', { class: 'hint' }, hint) : null,
-    h('div', { class: 'vector-inputs' },
-      inputs.map((input, axis) => {
-        input.id = uniqueId('axis');
-        input.setAttribute('aria-describedby', errorNode.id);
-        return h('div', { class: 'axis' }, h('label', { for: input.id }, axisLabels[axis]), input);
-      })),
-    errorNode);
-  group.values = () => inputs.map((input) => input.valueAsNumber);
-  // With an error, the inputs out of bounds are marked (all three when none is, e.g. one is empty).
-  const outOfBounds = (input) => !(input.valueAsNumber >= min && input.valueAsNumber <= max);
-  group.showError = (message) => {
-    errorNode.textContent = message ?? '';
-    errorNode.hidden = !message;
-    const marked = inputs.some(outOfBounds) ? inputs.filter(outOfBounds) : inputs;
-    for (const input of inputs) {
-      if (message && marked.includes(input)) input.setAttribute('aria-invalid', 'true');
-      else input.removeAttribute('aria-invalid');
-    }
-  };
-  group.focus = () => (inputs.find(outOfBounds) ?? inputs[0]).focus();
-  for (const input of inputs) input.addEventListener('input', () => group.showError(null));
-  return group;
-}
 
 export async function renderNewJob(root, { query, signal }) {
   root.append(h('h1', {}, 'New job'));
@@ -91,7 +44,6 @@ export async function renderNewJob(root, { query, signal }) {
 
 function buildForm({ users, devices, tasks, limits, query }) {
   const fields = {};
-  const formError = h('div', { class: 'error', role: 'alert', hidden: true, dataset: { testid: 'form-error' } });
 
   // What to run.
   const startAsTraining = query.get('kind') === 'train';
@@ -125,11 +77,7 @@ function buildForm({ users, devices, tasks, limits, query }) {
     name: 'init_from',
     hint: 'Fine-tune a shipped user: the run takes its config (perception, control, network) and weights, with the task parameters below throughout (no curriculum).',
   });
-  for (const user of users) {
-    const label = user.source === 'shipped' ? `Shipped: ${user.name}` : `Training ${shortId(user.id)} (${(user.config?.training?.total_steps ?? 0).toLocaleString('en')} steps)`;
-    const title = findTask(tasks, taskOf(user))?.title ?? taskOf(user);
-    userSelect.append(h('option', { value: user.id }, taskOf(user) === DEFAULT_TASK ? label : `${label} — ${title} task`));
-  }
+  userSelect.append(...users.map((user) => userOption(user, tasks)));
   const chosenUser = () => users.find((user) => user.id === userSelect.value);
   /** The evaluated user's task: what its targets, device and task parameters may be (none for some tasks). */
   const evaluatedTask = () => findTask(tasks, taskOf(chosenUser())) ?? trainedTask;
@@ -144,15 +92,7 @@ function buildForm({ users, devices, tasks, limits, query }) {
   const wantedDevice = query.get('device');
   if (wantedDevice && devices.some((device) => device.id === wantedDevice)) deviceSelect.value = wantedDevice;
   // Placed as the task that takes devices declares it: its defaults, bounds and description.
-  const deviceTask = tasks.find((task) => task.takes_devices) ?? trainedTask;
-  const placement0 = defaultPlacement(deviceTask);
-  const placementHint = (name) => `${plainText(placementSchema(deviceTask, name).description)} Default: ${placement0[name].join(', ')}.`;
-  fields.position_m = vectorField('Position of the device’s origin (m)', placement0.position_m, ['forward (x)', 'left (y)', 'up (z)'], {
-    hint: placementHint('position_m'), step: 0.01, ...boundsOf(placementSchema(deviceTask, 'position_m').items),
-  });
-  fields.euler_deg = vectorField('Orientation (MJCF euler angles, degrees)', placement0.euler_deg, ['about x', 'about y', 'about z'], {
-    hint: placementHint('euler_deg'), step: 1, ...boundsOf(placementSchema(deviceTask, 'euler_deg').items),
-  });
+  Object.assign(fields, placementFields(tasks.find((task) => task.takes_devices) ?? trainedTask));
   const sitesBox = h('div', { class: 'sites' });
   const sitesError = h('p', { class: 'field-error', hidden: true });
   fields.target_sites = h('fieldset', { class: 'sites-field' },
@@ -182,19 +122,14 @@ function buildForm({ users, devices, tasks, limits, query }) {
   // user's values and sends the ones changed; a training sends them all.
   const paramsGrid = h('div', { class: 'grid' });
   const paramsSet = h('fieldset', { dataset: { testid: 'task-params' } }, h('legend', {}, 'Task parameters'), paramsGrid);
-  let paramInputs = {};
+  let paramInputs = [];
   let paramsShown = null;
   const renderParams = (taskInfo, values) => {
-    for (const name of Object.keys(paramInputs)) delete fields[name];
-    paramInputs = {};
-    replace(paramsGrid, parameterFields(taskInfo.job_parameters).map((spec) => {
-      const initial = values?.[spec.name] ?? spec.value;
-      const input = numberInput(initial, { name: spec.name, min: spec.min, max: spec.max, step: spec.step });
-      paramInputs[spec.name] = { input, initial };
-      fields[spec.name] = field(spec.label, input, { name: spec.name, hint: spec.hint });
-      return fields[spec.name];
-    }));
-    paramsSet.hidden = !Object.keys(paramInputs).length;
+    for (const { name } of paramInputs) delete fields[name];
+    paramInputs = parameterInputs(taskInfo.job_parameters, values);
+    for (const { name, field: node } of paramInputs) fields[name] = node;
+    replace(paramsGrid, paramInputs.map(({ field: node }) => node));
+    paramsSet.hidden = !paramInputs.length;
   };
   const startConfig = () => users.find((user) => user.id === startSelect.value)?.config;
   /** The parameters shown, for whom: rendered again only when that changes, so that edits survive other changes. */
@@ -206,7 +141,6 @@ function buildForm({ users, devices, tasks, limits, query }) {
     const config = evaluating ? chosenUser()?.config : startConfig();
     renderParams(evaluating ? evaluatedTask() : trainedTask, config?.task_params);
   };
-  const paramValues = () => Object.fromEntries(Object.entries(paramInputs).map(([name, { input }]) => [name, input.valueAsNumber]));
 
   const totalSteps = numberInput(DEFAULT_TOTAL_STEPS, { step: 1000, min: 1, name: 'total_steps' });
   fields.total_steps = field('Training budget (total environment steps)', totalSteps, {
@@ -281,8 +215,8 @@ function buildForm({ users, devices, tasks, limits, query }) {
       const taskInfo = evaluatedTask();
       if (taskInfo.variants.length) task.variant = taskSelect.value;
       // Only what differs from the trained user's: the rest keep theirs.
-      const changed = Object.entries(paramValues()).filter(([name, value]) => value !== paramInputs[name].initial);
-      if (changed.length) task.task_params = Object.fromEntries(changed);
+      const changed = parameterValues(paramInputs, { changedOnly: true });
+      if (Object.keys(changed).length) task.task_params = changed;
       const device = taskInfo.takes_devices ? selectedDevice() : null;
       if (device) {
         const ticked = siteBoxes().filter((box) => box.checked).map((box) => box.value);
@@ -302,7 +236,7 @@ function buildForm({ users, devices, tasks, limits, query }) {
     const task = {
       ...(base ?? {}),
       task: trainedTask.name,
-      task_params: { ...(base?.task_params ?? {}), ...paramValues(), variant: taskSelect.value },
+      task_params: { ...(base?.task_params ?? {}), ...parameterValues(paramInputs), variant: taskSelect.value },
       training: { ...(base?.training ?? {}), total_steps: totalSteps.valueAsNumber },
     };
     if (base) {
@@ -312,62 +246,30 @@ function buildForm({ users, devices, tasks, limits, query }) {
     return { kind: 'train', task };
   };
 
-  const showErrors = (errors) => {
-    for (const [name, node] of Object.entries(fields)) node.showError?.(errors[name] ?? null);
-    const first = Object.keys(fields).find((name) => errors[name] && !fields[name].closest('[hidden]'));
-    if (first) {
-      const node = fields[first];
-      if (typeof node.focus === 'function' && node.tagName === 'FIELDSET') node.focus();
-      else node.querySelector('input, select')?.focus();
-    }
-    const unplaced = Object.entries(errors).filter(([name]) => !fields[name]);
-    return { first, unplaced };
-  };
-
-  const form = h('form', { class: 'card job-form', novalidate: true },
-    kindSet, fields.variant, fields.user, fields.init_from, evaluateSection, paramsSet, trainSection, formError,
-    h('div', { class: 'actions' }, submit));
-  form.addEventListener('submit', async (event) => {
-    event.preventDefault();
-    formError.hidden = true;
-    const body = build();
-    const errors = body.kind === 'evaluate'
-      ? validateEvaluateTask(body.task, {
-          taskInfo: evaluatedTask(),
-          limits,
-          trainedParams: chosenUser()?.config?.task_params ?? {},
-          deviceSites: selectedDevice()?.summary.sites ?? null,
-        })
-      : validateTrainTask(body.task, { taskInfo: trainedTask });
-    const { first, unplaced } = showErrors(errors);
-    if (first || unplaced.length) {
-      if (unplaced.length) showFormError(formError, unplaced.map(([name, message]) => `${name}: ${message}`).join('; '));
-      return;
-    }
-    submit.disabled = true;
-    try {
-      const job = await api.submitJob(body);
-      notice(`${body.kind === 'evaluate' ? 'Evaluation' : 'Training'} ${shortId(job.id)} queued.`);
-      navigate(`/jobs/${job.id}`);
-    } catch (error) {
-      showFormError(formError, `The API did not take the job: ${error.message}`);
-      if (Array.isArray(error.detail)) {
-        // Point at the fields the API named, where the form has them.
-        const named = {};
-        for (const item of error.detail) {
-          const name = [...(item.loc ?? [])].reverse().find((part) => typeof part === 'string' && fields[part]);
-          if (name) named[name] = item.msg;
-        }
-        showErrors(named);
-      }
-    } finally {
-      submit.disabled = false;
-    }
+  const form = h('form', { class: 'card job-form', novalidate: true });
+  const formError = submitWhenValid(form, {
+    fields: () => fields,
+    button: submit,
+    lead: 'The API did not take the job:',
+    prepare: () => {
+      const body = build();
+      const errors = body.kind === 'evaluate'
+        ? validateEvaluateTask(body.task, {
+            taskInfo: evaluatedTask(),
+            limits,
+            trainedParams: chosenUser()?.config?.task_params ?? {},
+            deviceSites: selectedDevice()?.summary.sites ?? null,
+          })
+        : validateTrainTask(body.task, { taskInfo: trainedTask });
+      const send = async () => {
+        const job = await api.submitJob(body);
+        notice(`${body.kind === 'evaluate' ? 'Evaluation' : 'Training'} ${shortId(job.id)} queued.`);
+        navigate(`/jobs/${job.id}`);
+      };
+      return { errors, send };
+    },
   });
+  form.append(kindSet, fields.variant, fields.user, fields.init_from, evaluateSection, paramsSet, trainSection, formError,
+    h('div', { class: 'actions' }, submit));
   return form;
-}
-
-function showFormError(box, message) {
-  box.textContent = message;
-  box.hidden = false;
 }
