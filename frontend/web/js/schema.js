@@ -163,13 +163,32 @@ export function defaultPlacement(task) {
 
 /**
  * The evaluation body's own bounds, from the API's OpenAPI document: episodes, rate_hz and seed (with their
- * defaults), and the count of target sites.
+ * defaults), and the count of target sites. `body` names the request's schema: a study's (StudyIn) starts every
+ * condition from such an evaluation, with its own defaults.
  */
-export function requestLimits(openapi) {
-  const { EvaluateTaskIn, DevicePlacementIn } = openapi.components.schemas;
-  const { episodes, rate_hz, seed } = EvaluateTaskIn.properties;
+export function requestLimits(openapi, body = 'EvaluateTaskIn') {
+  const { [body]: request, DevicePlacementIn } = openapi.components.schemas;
+  const { episodes, rate_hz, seed } = request.properties;
   const sites = DevicePlacementIn.properties.target_sites;
   return { episodes, rate_hz: valueSchema(rate_hz), seed, target_sites: valueSchema(sites) };
+}
+
+/**
+ * A study's bounds beside its evaluation's (`requestLimits`): its name's and its conditions' names' pattern, how
+ * many conditions it may list and grid axes it may sweep, and the power estimate's query parameters.
+ */
+export function studyLimits(openapi) {
+  const { StudyIn, StudyConditionIn } = openapi.components.schemas;
+  const power = openapi.paths['/api/v1/studies/power'].get.parameters;
+  const query = (name) => power.find((parameter) => parameter.name === name).schema;
+  return {
+    ...requestLimits(openapi, 'StudyIn'),
+    name: StudyIn.properties.name,
+    conditionName: StudyConditionIn.properties.name,
+    conditions: valueSchema(StudyIn.properties.conditions),
+    gridAxes: valueSchema(StudyIn.properties.grid).maxProperties,
+    difference_ms: query('difference_ms'),
+  };
 }
 
 /** What a nullable property takes when set (its `anyOf` option that is not null); its default, null, means unset. */

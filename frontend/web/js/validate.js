@@ -16,6 +16,7 @@ import {
   unitOf,
   wordsOf,
 } from './schema.js';
+import { conditionCount } from './study.js';
 
 /** The largest upload the API takes by default (MAX_UPLOAD_BYTES may lower it; the API then says so). */
 const MAX_UPLOAD_BYTES = 50 * 1024 * 1024;
@@ -25,6 +26,8 @@ const SHIPPED_USER = /^shipped:[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$/;
 // Canonical ids only: the form offers ids from the API's own lists.
 const UUID = /^[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}$/i;
 const SITE_NAME = /^[^\x00-\x1f]{1,200}$/;
+/** What the pattern of a study's and a condition's name (StudyIn's) allows, in words. */
+const NAME_RULE = 'use 1 to 100 letters, digits, spaces or _.,=+-, starting with a letter or digit';
 
 const isNumber = (value) => typeof value === 'number' && Number.isFinite(value);
 
@@ -173,4 +176,34 @@ export function validateDeviceFile(file) {
   if (file.size === 0) return `${file.name} is empty`;
   if (file.size > MAX_UPLOAD_BYTES) return `${file.name} is larger than the upload limit of 50 MiB`;
   return null;
+}
+
+/**
+ * A design study as the form builds it: the evaluation every condition starts from (checked as
+ * `validateEvaluateTask` checks one, with `limits` from `studyLimits`), its name, its listed conditions (names
+ * unique, placements in bounds) and grid (at most `limits.gridAxes` axes), and at least two conditions in all.
+ * Errors of listed condition i are under `conditions.i`; the count's under `plan`.
+ */
+export function validateStudy(study, { taskInfo, limits, trainedParams = {}, deviceSites = null }) {
+  const { name, conditions = [], grid = {}, baseline, ...evaluation } = study;
+  const errors = validateEvaluateTask(evaluation, { taskInfo, limits, trainedParams, deviceSites });
+  const namePattern = (schema) => new RegExp(schema.pattern);
+  if (typeof name !== 'string' || !namePattern(limits.name).test(name)) errors.name = NAME_RULE;
+  const names = conditions.map((condition) => condition.name);
+  conditions.forEach((condition, index) => {
+    const placed = given(condition.device) ? validateDevicePlacement({ id: study.device?.id, ...condition.device }, { taskInfo, limits }) : {};
+    const problem = !namePattern(limits.conditionName).test(condition.name ?? '')
+      ? `name: ${NAME_RULE}`
+      : names.indexOf(condition.name) !== index
+        ? `name: another condition is named ${condition.name}`
+        : Object.entries(placed).map(([where, message]) => `${where}: ${message}`)[0];
+    if (problem) errors[`conditions.${index}`] = problem;
+  });
+  if (given(baseline) && !names.includes(baseline)) errors.baseline = 'must be one of the listed conditions';
+  const axes = Object.keys(grid).length;
+  if (axes > limits.gridAxes) errors.plan = `a grid sweeps at most ${limits.gridAxes} axes; this one sweeps ${axes}`;
+  else if (conditionCount(conditions.length, grid) < 2) {
+    errors.plan = 'a study compares at least two conditions: list two, or give a grid axis two values';
+  }
+  return errors;
 }
