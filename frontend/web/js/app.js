@@ -7,7 +7,10 @@ import { renderDevices } from './views/devices.js';
 import { renderJob } from './views/job.js';
 import { renderJobs } from './views/jobs.js';
 import { renderNewJob } from './views/new-job.js';
+import { renderNewStudy } from './views/new-study.js';
 import { renderSignIn } from './views/sign-in.js';
+import { renderStudies } from './views/studies.js';
+import { renderStudy } from './views/study.js';
 import { navigate, notice } from './ui.js';
 
 const main = document.getElementById('main');
@@ -21,6 +24,9 @@ const ROUTES = [
   [/^\/jobs\/new$/, 'new', renderNewJob],
   [/^\/jobs$/, 'jobs', renderJobs],
   [/^\/jobs\/([0-9a-f-]{36})$/i, 'jobs', renderJob],
+  [/^\/studies\/new$/, 'studies', renderNewStudy],
+  [/^\/studies$/, 'studies', renderStudies],
+  [/^\/studies\/([0-9a-f-]{36})$/i, 'studies', renderStudy],
   [/^\/compare$/, 'compare', renderCompare],
 ];
 

@@ -1,4 +1,4 @@
-// An evaluation's results as the pages show them: headline figures from its summary, and its plots.
+// An evaluation's results as the pages show them: headline figures from its summary, and its plots (a study's too).
 
 import { api } from './api.js';
 import { h, replace } from './dom.js';
@@ -66,21 +66,61 @@ export function figuresList(summary) {
     missingNotes(summary).map((note) => h('p', { class: 'hint' }, note)));
 }
 
-/** A <figure> whose SVG is fetched with the bearer header and shown from an object URL (revoked on `signal`). */
-export function plotFigure(jobId, name, caption, signal) {
+/**
+ * A <figure> for the plot `name`: "Loading…" until `draw()` resolves with the node to show (or null: the page has
+ * gone), else why it is missing (`missing` for a 404).
+ */
+function plotFrame(name, caption, draw, missing) {
   const holder = h('div', { class: 'plot-image' }, h('span', { class: 'muted' }, 'Loading…'));
   const node = h('figure', { class: 'plot', dataset: { plot: name } }, holder, h('figcaption', {}, caption));
-  api.plot(jobId, name).then(
-    (svg) => {
-      if (signal.aborted) return;
-      const url = URL.createObjectURL(svg);
-      signal.addEventListener('abort', () => URL.revokeObjectURL(url));
-      replace(holder, h('img', { src: url, alt: caption }));
+  draw().then(
+    (shown) => {
+      if (shown) replace(holder, shown);
     },
     (error) => {
       node.dataset.missing = 'true';
-      replace(holder, h('span', { class: 'muted' }, error.status === 404 ? 'Not drawn for this evaluation (too few trials).' : `Could not be loaded: ${error.message}`));
+      replace(holder, h('span', { class: 'muted' }, error.status === 404 ? missing : `Could not be loaded: ${error.message}`));
     },
   );
   return node;
+}
+
+/** A <figure> whose SVG is fetched with the bearer header and shown from an object URL (revoked on `signal`). */
+export function plotFigure(jobId, name, caption, signal) {
+  return plotFrame(name, caption, async () => {
+    const svg = await api.plot(jobId, name);
+    if (signal.aborted) return null;
+    const url = URL.createObjectURL(svg);
+    signal.addEventListener('abort', () => URL.revokeObjectURL(url));
+    return h('img', { src: url, alt: caption });
+  }, 'Not drawn for this evaluation (too few trials).');
+}
+
+/** A <figure> with a study's plot inlined as <svg> (fetched with the bearer header). */
+export function studyPlotFigure(studyId, name, caption, signal) {
+  return plotFrame(name, caption, async () => {
+    const text = await api.studyPlot(studyId, name);
+    return signal.aborted ? null : inlineSvg(text, caption);
+  }, 'Not drawn for this study.');
+}
+
+/**
+ * An SVG document (the plots matplotlib draws) as an <svg> node of this page, labelled `label`; without scripts,
+ * foreign content or event handlers, which a plot has no use for.
+ */
+function inlineSvg(text, label) {
+  const parsed = new DOMParser().parseFromString(text, 'image/svg+xml');
+  const svg = parsed.documentElement;
+  if (svg.localName !== 'svg' || parsed.getElementsByTagName('parsererror').length) {
+    throw new Error('the plot is not an SVG image');
+  }
+  for (const node of [...svg.querySelectorAll('script, foreignObject')]) node.remove();
+  for (const node of [svg, ...svg.querySelectorAll('*')]) {
+    for (const { name, value } of [...node.attributes]) {
+      if (/^on/i.test(name) || /^\s*javascript:/i.test(value)) node.removeAttribute(name);
+    }
+  }
+  svg.setAttribute('role', 'img');
+  svg.setAttribute('aria-label', label);
+  return document.importNode(svg, true);
 }
