@@ -1,11 +1,13 @@
-"""The web UI in Debian's Chromium, driven by playwright-core (tests/frontend/browser/flow.mjs), against a real
-platform: ``python -m backend serve`` and a ``python -m worker`` on the embedded broker, and a user made with the
-CLI. The flow signs in, uploads a device and sees a bad one refused, evaluates the shipped user on the device,
-watches the progress reach 100 %, checks the results against the API's summary, downloads the report, opens
-the replay and waits for its scene, compares two evaluations, deletes the device and signs out.
+"""The web UI in Debian's Chromium, driven by playwright-core (tests/frontend/browser/*.mjs), against a real
+platform: ``python -m backend serve`` and a ``python -m worker`` on the embedded broker, and users made with the
+CLI. The whole flow (flow.mjs) signs in, uploads a device and sees a bad one refused, evaluates the shipped user on
+the device, watches the progress reach 100 %, checks the results against the API's summary, downloads the report,
+opens the replay and waits for its scene, compares two evaluations, deletes the device and signs out. The study
+flow (studies.mjs) plans a design study over a device with a grid, sees a plan out of reach refused, follows the
+study to its end and checks its results against the API's analysis.
 
-Screenshots of every page land in ``test-artifacts/screenshots/`` and the flow's log in
-``test-artifacts/browser-flow.log``; the time from "Replay" to the viewer's first scene frame is printed.
+Screenshots of every page land in ``test-artifacts/screenshots/`` and each flow's log in
+``test-artifacts/browser-<flow>.log``; the time from "Replay" to the viewer's first scene frame is printed.
 """
 
 from __future__ import annotations
@@ -28,6 +30,9 @@ CHROMIUM = Path("/usr/bin/chromium")
 #: The flow runs two short evaluations on a busy 2-core machine.
 FLOW_TIMEOUT_S = 900
 EVALUATION_TIMEOUT_S = 420
+#: The study flow runs a pilot evaluation, then a study of two conditions and their comparison.
+STUDY_FLOW_TIMEOUT_S = 1200
+STUDY_TIMEOUT_S = 720
 
 
 @pytest.fixture(scope="module")
@@ -64,36 +69,40 @@ def _browser_tools() -> str:
     return node
 
 
-@pytest.mark.slow
-def test_a_designer_goes_through_the_whole_flow_in_the_browser(platform: Server) -> None:
+def _run_flow(platform: Server, user: str, script: str, timeout_s: int, **settings: str) -> str:
+    """Run the flow ``script`` as a new user ``user`` with its ``settings`` (environment variables); its output,
+    also written to ``test-artifacts/browser-<script's stem>.log``, once it has passed."""
     node = _browser_tools()
-    token = platform.create_user("designer")
-    if SCREENSHOT_DIR.exists():
-        shutil.rmtree(SCREENSHOT_DIR)
-    SCREENSHOT_DIR.mkdir(parents=True)
+    SCREENSHOT_DIR.mkdir(parents=True, exist_ok=True)
     env = {
         **os.environ,
         "SIMUSER_URL": platform.base_url,
-        "SIMUSER_TOKEN": token,
+        "SIMUSER_TOKEN": platform.create_user(user),
         "SCREENSHOT_DIR": str(SCREENSHOT_DIR),
         "CHROMIUM_PATH": str(CHROMIUM),
-        "EVALUATION_TIMEOUT_S": str(EVALUATION_TIMEOUT_S),
+        **settings,
     }
     result = subprocess.run(
-        [node, "flow.mjs"],
-        cwd=BROWSER_DIR,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=FLOW_TIMEOUT_S,
-        check=False,
+        [node, script], cwd=BROWSER_DIR, env=env, capture_output=True, text=True, timeout=timeout_s, check=False
     )
     log = result.stdout + result.stderr
-    (ARTIFACTS_DIR / "browser-flow.log").write_text(log)
+    (ARTIFACTS_DIR / f"browser-{Path(script).stem}.log").write_text(log)
     print(log)
-    timing = [line for line in result.stdout.splitlines() if line.startswith("replay_first_frame_ms:")]
-    if timing:
-        print(f"Replay -> first scene frame: {timing[0].split(':', 1)[1].strip()} ms")
-    assert result.returncode == 0, f"the browser flow failed:\n{log[-8000:]}"
+    assert result.returncode == 0, f"the browser flow {script} failed:\n{log[-8000:]}"
     assert "flow: passed" in result.stdout
+    return result.stdout
+
+
+@pytest.mark.slow
+def test_a_designer_goes_through_the_whole_flow_in_the_browser(platform: Server) -> None:
+    if SCREENSHOT_DIR.exists():
+        shutil.rmtree(SCREENSHOT_DIR)
+    output = _run_flow(platform, "designer", "flow.mjs", FLOW_TIMEOUT_S, EVALUATION_TIMEOUT_S=str(EVALUATION_TIMEOUT_S))
+    timing = [line for line in output.splitlines() if line.startswith("replay_first_frame_ms:")]
     assert timing, "the flow did not measure the replay"
+    print(f"Replay -> first scene frame: {timing[0].split(':', 1)[1].strip()} ms")
+
+
+@pytest.mark.slow
+def test_a_designer_runs_a_design_study_in_the_browser(platform: Server) -> None:
+    _run_flow(platform, "planner", "studies.mjs", STUDY_FLOW_TIMEOUT_S, STUDY_TIMEOUT_S=str(STUDY_TIMEOUT_S))

@@ -7,103 +7,38 @@
 // "step: ..." per step, "replay_first_frame_ms: N" and finally "flow: passed"; exits 1 on the first
 // failed step.
 
-import { mkdir } from 'node:fs/promises';
-import path from 'node:path';
 import { decode } from '@msgpack/msgpack';
 import { decompress } from 'fzstd';
-import { chromium } from 'playwright-core';
 
-const BASE_URL = required('SIMUSER_URL');
-const TOKEN = required('SIMUSER_TOKEN');
-const SCREENSHOTS = required('SCREENSHOT_DIR');
-const CHROMIUM = process.env.CHROMIUM_PATH ?? '/usr/bin/chromium';
-/** Flags for headless software rendering, so that WebGL (Viser's 3D view) works without a GPU. */
-const CHROMIUM_ARGS = [
-  '--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
-  '--enable-unsafe-swiftshader', '--use-angle=swiftshader',
-];
+import {
+  BASE_URL,
+  DEVICE_XML,
+  FlowError,
+  RATE_HZ,
+  TOKEN,
+  apiGet,
+  apiPost,
+  check,
+  log,
+  readDownload,
+  runFlow,
+  sameNumber,
+  screenshot,
+  waitForJob,
+} from './common.mjs';
+
 /** The evaluation runs on a busy 2-core machine. */
 const EVALUATION_TIMEOUT_MS = Number(process.env.EVALUATION_TIMEOUT_S ?? 420) * 1000;
 const REPLAY_TIMEOUT_MS = 90_000;
 /** Viser messages that draw the model: the first of them is the scene arriving. */
 const MODEL_MESSAGES = new Set(['BatchedGlbMessage', 'GlbMessage']);
 const EPISODES = 2;
-const RATE_HZ = 20;
 
-/** A panel facing the user with two target sites (5 cm radius) and one site that is not a target. */
-const DEVICE_XML = `<mujoco model="panel">
-  <worldbody>
-    <body name="panel">
-      <geom name="board" type="box" size="0.01 0.2 0.15" rgba="0.8 0.8 0.85 1"/>
-      <site name="target_play" pos="-0.02 0.08 0.05" size="0.05" rgba="0.2 0.7 0.3 1"/>
-      <site name="target_stop" pos="-0.02 -0.08 -0.05" size="0.05" rgba="0.8 0.2 0.2 1"/>
-      <site name="label" pos="-0.02 0 0.12" size="0.01"/>
-    </body>
-  </worldbody>
-</mujoco>
-`;
 /** Well-formed XML that MuJoCo does not compile: a box needs three half-sizes. */
 const BROKEN_XML = `<mujoco model="broken">
   <worldbody><body name="panel"><geom name="plate" type="box" size="0.05 0.05"/></body></worldbody>
 </mujoco>
 `;
-
-function required(name) {
-  const value = process.env[name];
-  if (!value) {
-    console.error(`flow: set ${name}`);
-    process.exit(2);
-  }
-  return value;
-}
-
-class FlowError extends Error {}
-
-function check(condition, message) {
-  if (!condition) throw new FlowError(message);
-}
-
-function log(message) {
-  console.log(message);
-}
-
-/** The API, as the test sees it (to compare the page with). */
-async function apiGet(route) {
-  const response = await fetch(`${BASE_URL}/api/v1${route}`, { headers: { Authorization: `Bearer ${TOKEN}` } });
-  if (!response.ok) throw new FlowError(`GET ${route} answered ${response.status}: ${await response.text()}`);
-  return response.json();
-}
-
-async function apiPost(route, body) {
-  const response = await fetch(`${BASE_URL}/api/v1${route}`, {
-    method: 'POST',
-    headers: { Authorization: `Bearer ${TOKEN}`, 'Content-Type': 'application/json' },
-    body: JSON.stringify(body),
-  });
-  if (!response.ok) throw new FlowError(`POST ${route} answered ${response.status}: ${await response.text()}`);
-  return response.json();
-}
-
-async function screenshot(page, name) {
-  const file = path.join(SCREENSHOTS, `${name}.png`);
-  // A full-page screenshot resizes the viewport; Chromium then scrolls a focused text field back into view
-  // at the next input (as for an on-screen keyboard), which would move the page under the next click.
-  const focused = await page.evaluateHandle(() => {
-    const element = document.activeElement;
-    element?.blur();
-    return element;
-  });
-  await page.screenshot({ path: file, fullPage: true });
-  await focused.evaluate((element) => element?.focus({ preventScroll: true }));
-  await focused.dispose();
-  log(`screenshot: ${file}`);
-}
-
-async function readDownload(download) {
-  const chunks = [];
-  for await (const chunk of await download.createReadStream()) chunks.push(chunk);
-  return Buffer.concat(chunks);
-}
 
 /**
  * The messages of one frame of Viser's websocket, as its client reads them: two little-endian 64-bit sizes
@@ -114,11 +49,6 @@ function viserMessages(payload) {
   const compressedSize = Number(payload.readBigUInt64LE(8));
   const packed = decompress(new Uint8Array(payload.subarray(16, 16 + compressedSize)));
   return decode(packed).messages ?? [];
-}
-
-/** Close enough for numbers that went through JSON and String() on both sides: equal, in practice. */
-function sameNumber(a, b) {
-  return Math.abs(a - b) <= 1e-12 * Math.max(1, Math.abs(a), Math.abs(b));
 }
 
 async function signIn(page) {
@@ -395,17 +325,6 @@ async function compare(page, firstId, secondId) {
   log('step: comparison shows both evaluations');
 }
 
-async function waitForJob(jobId) {
-  const deadline = Date.now() + EVALUATION_TIMEOUT_MS;
-  for (;;) {
-    const job = await apiGet(`/jobs/${jobId}`);
-    if (job.status === 'succeeded') return job;
-    check(!['failed', 'cancelled'].includes(job.status), `job ${jobId} ended ${job.status}: ${job.error}`);
-    check(Date.now() < deadline, `job ${jobId} did not finish`);
-    await new Promise((resolve) => setTimeout(resolve, 500));
-  }
-}
-
 async function jobsList(page, jobIds) {
   await page.getByRole('link', { name: 'Jobs', exact: true }).click();
   await page.getByRole('heading', { name: 'Jobs', level: 1 }).waitFor();
@@ -467,49 +386,29 @@ async function signOut(page) {
   log('step: signed out');
 }
 
-async function main() {
-  await mkdir(SCREENSHOTS, { recursive: true });
-  const browser = await chromium.launch({ executablePath: CHROMIUM, args: CHROMIUM_ARGS });
-  const context = await browser.newContext({ viewport: { width: 1440, height: 900 }, acceptDownloads: true });
-  const page = await context.newPage();
-  page.setDefaultTimeout(30_000);
-  const pageErrors = [];
-  page.on('pageerror', (error) => pageErrors.push(error.message));
-  if (process.env.FLOW_DEBUG) page.on('console', (message) => log(`console.${message.type()}: ${message.text()}`));
+await runFlow(async (page, checkPageErrors) => {
+  await signIn(page);
+  const device = await uploadDevices(page);
+  const jobId = await startEvaluation(page, device);
+  // A second evaluation to compare with, queued behind the first: the paper's ISO circle, no device.
+  const second = await apiPost('/jobs', { kind: 'evaluate', task: { user: 'shipped:pointing', episodes: 1, rate_hz: RATE_HZ, variant: 'iso' } });
+  await watchProgress(page, jobId);
+  await checkResults(page, jobId);
+  await downloadFiles(page, jobId);
+  let replayError = null;
   try {
-    await signIn(page);
-    const device = await uploadDevices(page);
-    const jobId = await startEvaluation(page, device);
-    // A second evaluation to compare with, queued behind the first: the paper's ISO circle, no device.
-    const second = await apiPost('/jobs', { kind: 'evaluate', task: { user: 'shipped:pointing', episodes: 1, rate_hz: RATE_HZ, variant: 'iso' } });
-    await watchProgress(page, jobId);
-    await checkResults(page, jobId);
-    await downloadFiles(page, jobId);
-    let replayError = null;
-    try {
-      await openReplay(page);
-    } catch (error) {
-      // Go on with the rest of the flow, and fail at the end.
-      replayError = error;
-      log(`step: REPLAY FAILED: ${error.message}`);
-    }
-    await waitForJob(second.id);
-    await jobsList(page, [jobId, second.id]);
-    await compare(page, jobId, second.id);
-    await startAndCancelTraining(page);
-    await deleteDevice(page);
-    await signOut(page);
-    check(pageErrors.length === 0, `uncaught errors in the page: ${pageErrors.join('; ')}`);
-    if (replayError) throw replayError;
-    log('flow: passed');
+    await openReplay(page);
   } catch (error) {
-    await screenshot(page, 'failure').catch(() => {});
-    console.error(`flow: FAILED: ${error instanceof FlowError ? error.message : error.stack}`);
-    if (pageErrors.length) console.error(`uncaught errors in the page: ${pageErrors.join('; ')}`);
-    process.exitCode = 1;
-  } finally {
-    await browser.close();
+    // Go on with the rest of the flow, and fail at the end.
+    replayError = error;
+    log(`step: REPLAY FAILED: ${error.message}`);
   }
-}
-
-await main();
+  await waitForJob(second.id, EVALUATION_TIMEOUT_MS);
+  await jobsList(page, [jobId, second.id]);
+  await compare(page, jobId, second.id);
+  await startAndCancelTraining(page);
+  await deleteDevice(page);
+  await signOut(page);
+  checkPageErrors();
+  if (replayError) throw replayError;
+});
