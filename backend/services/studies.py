@@ -206,11 +206,11 @@ def cancel_study(session: Session, owner_id: int, study_id: str) -> tuple[Job, S
 
 
 def study_state(study: Job, conditions: Sequence[Job]) -> str:
-    """What a designer sees: ``running`` while any condition runs (the study job waits queued meanwhile),
+    """What a designer sees: ``running`` once a condition has started (the study job waits queued meanwhile),
     ``comparing`` while the study job runs, ``cancelling`` until every cancelled condition has stopped, else the
     study job's own state."""
-    if study.status == JobStatus.QUEUED and any(job.status == JobStatus.RUNNING for job in conditions):
-        return "running"
+    if study.status == JobStatus.QUEUED and any(job.status != JobStatus.QUEUED for job in conditions):
+        return "running"  # between two conditions too, and until a worker takes the comparison
     if study.status == JobStatus.RUNNING:
         return "comparing"
     stopping = [job for job in (study, *conditions) if job.status == JobStatus.CANCELLED and job.finished_at is None]
