@@ -54,6 +54,16 @@ def create_user(env: dict[str, str]) -> str:
     return done.stdout.strip().splitlines()[-1]
 
 
+def wait_for_workers(client: httpx.Client, count: int, timeout_s: float = 120) -> None:
+    """Until /healthz counts ``count`` workers alive (each beats once it consumes), and the stopped ones gone."""
+    deadline = time.monotonic() + timeout_s
+    while client.get("/healthz").json().get("workers") != count:
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"{count} worker(s) were not up within {timeout_s:g} s")
+        time.sleep(0.5)
+    time.sleep(2)  # past the beat: the worker's consumer is running
+
+
 def run_study(client: httpx.Client, device_id: str, conditions: int, episodes: int, seed: int) -> float:
     forward = [round(0.5 + 0.02 * i, 2) for i in range(conditions)]
     study = {
@@ -103,7 +113,7 @@ def main() -> int:
                                 pin = ["taskset", "-c", str(cores[number % len(cores)])] if pinned else []
                                 command = [*pin, sys.executable, "-m", "worker", "--hostname", f"bench{number}@%h"]
                                 stack.enter_context(running(command, env, data_dir / f"worker{number}.log"))
-                            time.sleep(8)  # the workers connect and are ready
+                            wait_for_workers(client, workers)
                             wall_s = run_study(client, device.json()["id"], args.conditions, args.episodes, round_index)
                         results[workers].append(wall_s)
                         line: dict[str, Any] = {"round": round_index, "workers": workers, "wall_s": round(wall_s, 1)}
