@@ -1,7 +1,7 @@
 """A/A studies: the same device evaluated twice with different seeds, compared as a study is; how often the
 statistics call a difference that is not there.
 
-Each repeat evaluates the shipped pointing user on a six-target panel twice (seeds 2r and 2r + 1, in processes
+Each repeat evaluates the shipped pointing user on a six-target panel twice (seeds 1000 r and 10⁶ + 1000 r, in processes
 of their own, ``--workers`` at a time) and runs `sim.studies.statistics.analyse` on the pair. Prints a JSON line
 per repeat and a last line with how many of the repeats found a significant difference in each metric at
 α = 0.05; a sound test finds one in about 5 % of them.
@@ -22,6 +22,11 @@ from typing import Any
 from study_fanout import PANEL_XML
 
 PLACEMENT = {"device_position_m": (0.55, -0.1, 0.0), "device_euler_deg": (0.0, 0.0, 0.0)}
+
+
+def seed_of(repeat: int, side: str) -> int:
+    """Episode i of an evaluation is seeded seed + i, so the two sides' seeds lie far apart: no episode twice."""
+    return 1_000_000 * (side == "B") + 1000 * repeat
 
 
 def evaluate_once(device: str, out_dir: str, seed: int, episodes: int) -> None:
@@ -52,7 +57,7 @@ def main() -> int:
         with ProcessPoolExecutor(max_workers=args.workers, mp_context=context) as pool:
             runs = {
                 (repeat, side): pool.submit(
-                    evaluate_once, str(device), str(root / f"{repeat}{side}"), 2 * repeat + (side == "B"), args.episodes
+                    evaluate_once, str(device), str(root / f"{repeat}{side}"), seed_of(repeat, side), args.episodes
                 )
                 for repeat in range(args.repeats)
                 for side in "AB"
