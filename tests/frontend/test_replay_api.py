@@ -108,7 +108,16 @@ def _viewer_pids(results_dir: Path) -> list[int]:
             continue
         if b"frontend.viewer" in arguments and str(results_dir).encode() in arguments:
             pids.append(int(cmdline.parent.name))
-    return pids
+    # A viewer forking a helper shows the helper with its own command line until the helper execs: not a viewer.
+    return [pid for pid in pids if _parent_pid(pid) not in pids]
+
+
+def _parent_pid(pid: int) -> int | None:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return int(stat.rsplit(")", 1)[1].split()[1])  # the field after the state, past the parenthesised name
 
 
 def _listening_ports(pid: int) -> list[int]:
