@@ -16,6 +16,7 @@ import argparse
 import json
 import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -47,8 +48,6 @@ PANEL_XML = """<mujoco model="six">
 
 
 def create_user(env: dict[str, str]) -> str:
-    import subprocess
-
     done = subprocess.run([sys.executable, "-m", "backend", "users", "create", f"bench-{uuid.uuid4().hex[:8]}"],
                           env=env, capture_output=True, text=True, check=True)  # fmt: skip
     return done.stdout.strip().splitlines()[-1]

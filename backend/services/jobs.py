@@ -107,30 +107,45 @@ class ResultNotFound(LookupError):
     """The job has no such result file."""
 
 
-def check_train_config(task: dict[str, Any], *, timeout_s: float) -> dict[str, Any]:
-    """The resolved config of ``task``, as ``python -m sim.check_config`` prints it.
+def run_checker(
+    module: str, request: object, *, timeout_s: float, check: str, checker: str, answer: str = "answer"
+) -> dict[str, Any]:
+    """What the sim module ``module`` prints as JSON for ``request`` on its stdin, run in a child process.
 
-    Raises `JobRejected` with the checker's message for a bad config, `JobCheckFailed` when the checker
-    gives no verdict within ``timeout_s``.
+    Raises `JobRejected` with the module's one-line reason for a bad request, `JobCheckFailed` when it gives no
+    verdict within ``timeout_s`` or fails; ``check``, ``checker`` and ``answer`` name the step and what it
+    prints in those messages ("the config check", "the config checker", "config").
     """
     try:
-        checker = run_child(python_module("sim.check_config"), stdin=json.dumps(task).encode(), timeout_s=timeout_s)
+        child = run_child(python_module(module), stdin=json.dumps(request).encode(), timeout_s=timeout_s)
     except ChildTimedOut:
-        raise JobCheckFailed(f"the config check did not finish within {timeout_s:g} s") from None
-    stdout, errors = checker.stdout, checker.stderr_lines()
-    # Both of simuser's checkers report a rejection the same way.
-    if checker.returncode == 1 and errors and errors[-1].startswith(CHECKER_ERROR_PREFIX):
+        raise JobCheckFailed(f"{check} did not finish within {timeout_s:g} s") from None
+    errors = child.stderr_lines()
+    # Every simuser checker reports a rejection the same way.
+    if child.returncode == 1 and errors and errors[-1].startswith(CHECKER_ERROR_PREFIX):
         raise JobRejected(errors[-1].removeprefix(CHECKER_ERROR_PREFIX))
-    if checker.returncode != 0:
-        logger.error("config checker exited with %s: %s", checker.returncode, "\n".join(errors[-20:]))
-        raise JobCheckFailed(f"the config checker failed (exit status {checker.returncode})")
+    if child.returncode != 0:
+        logger.error("%s exited with %s: %s", module, child.returncode, "\n".join(errors[-20:]))
+        raise JobCheckFailed(f"{checker} failed (exit status {child.returncode})")
     try:
-        resolved = json.loads(stdout)
+        printed = json.loads(child.stdout)
     except json.JSONDecodeError:
-        resolved = None
-    if not isinstance(resolved, dict):
-        raise JobCheckFailed("the config checker printed an unexpected config")
-    return resolved
+        printed = None
+    if not isinstance(printed, dict):
+        raise JobCheckFailed(f"{checker} printed an unexpected {answer}")
+    return printed
+
+
+def check_train_config(task: dict[str, Any], *, timeout_s: float) -> dict[str, Any]:
+    """The resolved config of ``task``, as ``python -m sim.check_config`` prints it (see `run_checker`)."""
+    return run_checker(
+        "sim.check_config",
+        task,
+        timeout_s=timeout_s,
+        check="the config check",
+        checker="the config checker",
+        answer="config",
+    )
 
 
 def check_start(session: Session, owner_id: int, init_from: object) -> None:

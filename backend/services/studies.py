@@ -8,7 +8,6 @@ compares the conditions that succeeded and writes the analysis, the report and t
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,9 +19,7 @@ from sqlalchemy.orm import Session
 
 from backend.schemas import EvaluateTaskIn, StudyIn
 from backend.services import jobs, quotas
-from backend.services.children import ChildTimedOut, python_module, run_child
-from backend.services.devices import CHECKER_ERROR_PREFIX
-from backend.services.jobs import JobCheckFailed, JobInvalid, JobNotFound, JobRejected, Limits, QueueUnavailable
+from backend.services.jobs import JobInvalid, JobNotFound, JobRejected, Limits, QueueUnavailable
 from backend.services.tasks import PLACEMENT_PARAMETERS, FieldError, TaskCatalog
 from core import studies
 from core.job_config import request_problems
@@ -55,20 +52,11 @@ def plan_study(study: StudyIn, catalog: TaskCatalog, *, timeout_s: float) -> dic
         for parameter in PLACEMENT_PARAMETERS.values():
             if "default" in properties.get(parameter, {}):
                 defaults.setdefault(parameter, properties[parameter]["default"])
-    stdin = json.dumps({"study": request, "task_defaults": defaults}).encode()
     try:
-        planner = run_child(python_module("sim.studies.spec"), stdin=stdin, timeout_s=timeout_s)
-    except ChildTimedOut:
-        raise JobCheckFailed(f"the study's plan did not finish within {timeout_s:g} s") from None
-    errors = planner.stderr_lines()
-    if planner.returncode == 1 and errors and errors[-1].startswith(CHECKER_ERROR_PREFIX):
-        raise JobRejected(f"study: {errors[-1].removeprefix(CHECKER_ERROR_PREFIX)}")
-    if planner.returncode != 0:
-        logger.error("study planner exited with %s: %s", planner.returncode, "\n".join(errors[-20:]))
-        raise JobCheckFailed(f"the study planner failed (exit status {planner.returncode})")
-    plan = json.loads(planner.stdout)
-    assert isinstance(plan, dict)
-    return plan
+        return jobs.run_checker("sim.studies.spec", {"study": request, "task_defaults": defaults}, timeout_s=timeout_s,
+                                check="the study's plan", checker="the study planner", answer="plan")  # fmt: skip
+    except JobRejected as rejected:
+        raise JobRejected(f"study: {rejected}") from None
 
 
 def _condition_job(session: Session, catalog: TaskCatalog, owner_id: int, index: int, condition: dict[str, Any]) -> Job:
@@ -158,18 +146,10 @@ def power_estimate(
     results_dir = JobFiles.of(artifacts_dir, pilot.id).results_dir
     request = {"results_dir": str(results_dir), "difference_s": difference_s, "alpha": alpha, "power": power}
     try:
-        child = run_child(python_module("sim.studies.power"), stdin=json.dumps(request).encode(), timeout_s=timeout_s)
-    except ChildTimedOut:
-        raise JobCheckFailed(f"the power estimate did not finish within {timeout_s:g} s") from None
-    errors = child.stderr_lines()
-    if child.returncode == 1 and errors and errors[-1].startswith(CHECKER_ERROR_PREFIX):
-        raise JobRejected(f"pilot {pilot_job_id}: {errors[-1].removeprefix(CHECKER_ERROR_PREFIX)}")
-    if child.returncode != 0:
-        logger.error("power estimate exited with %s: %s", child.returncode, "\n".join(errors[-20:]))
-        raise JobCheckFailed(f"the power estimate failed (exit status {child.returncode})")
-    estimate = json.loads(child.stdout)
-    assert isinstance(estimate, dict)
-    return estimate
+        return jobs.run_checker("sim.studies.power", request, timeout_s=timeout_s, check="the power estimate",
+                                checker="the power estimate", answer="estimate")  # fmt: skip
+    except JobRejected as rejected:
+        raise JobRejected(f"pilot {pilot_job_id}: {rejected}") from None
 
 
 def get_study(session: Session, owner_id: int, study_id: str) -> tuple[Job, Sequence[Job]]:
