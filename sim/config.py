@@ -115,6 +115,12 @@ class PPOSettings:
     """Stop a rollout's epochs early beyond this KL divergence; unset: never."""
     log_std_init: float = bounded(-1.0, at_least=-10, at_most=2)
     """Initial log standard deviation of the Gaussian actions (SB3's default is 0)."""
+    log_std_ceiling: tuple[float, ...] = bounded((), at_least=-10, at_most=2)
+    """Decaying exploration noise: empty for none, or ``[start, final]``, a ceiling on every action's log
+    standard deviation that falls linearly from ``start`` at step 0 to ``final`` at ``training.total_steps``
+    (by the training's step count, so a resumed run continues the same schedule). PPO leaves the noise where
+    the gradient puts it, and a noise too large to stay inside a 1 cm target teaches the mean nothing about
+    staying there."""
     net_arch: tuple[int, ...] = bounded((256, 256), at_least=1, at_most=4096)
     """Hidden layers (LeakyReLU) after the encoders, for policy and value alike; each 1 to 4096 wide."""
     vector_features: int = bounded(128, at_least=1, at_most=4096)
@@ -123,7 +129,14 @@ class PPOSettings:
     """Width of the CNN encoder's output for vision."""
 
     def __post_init__(self) -> None:
+        # TOML gives lists; the settings stay hashable.
+        object.__setattr__(self, "log_std_ceiling", tuple(self.log_std_ceiling))
         check_bounds(self)
+        if len(self.log_std_ceiling) not in (0, 2):
+            raise ConfigError(
+                f"ppo.log_std_ceiling takes [start, final] (two log standard deviations) or nothing, "
+                f"got {list(self.log_std_ceiling)}"
+            )
 
 
 MAX_CHECKPOINTS = 1000

@@ -28,7 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -218,6 +218,34 @@ class CurriculumCallback(BaseCallback):
         return True
 
 
+class ExplorationCallback(BaseCallback):
+    """Caps the policy's log standard deviations at the ceiling of ``ppo.log_std_ceiling`` for the current step,
+    at the start of training and of every rollout (the noise the rollout then samples with)."""
+
+    def __init__(self, ceiling: tuple[float, ...], total_steps: int):
+        super().__init__()
+        self.schedule = linear_schedule(*ceiling) if ceiling else None
+        self.total_steps = max(total_steps, 1)
+        self.applied: float | None = None
+        """The ceiling last applied, for the metrics log."""
+
+    def _apply(self) -> None:
+        if self.schedule is None:
+            return
+        self.applied = self.schedule(max(0.0, 1.0 - self.num_timesteps / self.total_steps))
+        with torch.no_grad():
+            cast(torch.Tensor, self.model.policy.log_std).clamp_(max=self.applied)
+
+    def _on_training_start(self) -> None:
+        self._apply()
+
+    def _on_rollout_start(self) -> None:
+        self._apply()
+
+    def _on_step(self) -> bool:
+        return True
+
+
 class EpisodeStatsCallback(BaseCallback):
     """Return, length and success rate of every finished episode, for whichever callback reports them.
 
@@ -275,8 +303,10 @@ class MetricsCallback(BaseCallback):
         hooks: list[ProgressHook],
         episodes: EpisodeStatsCallback,
         curriculum: CurriculumCallback,
+        exploration: ExplorationCallback,
     ):
         super().__init__()
+        self.exploration = exploration
         self.path = run_dir / METRICS
         self.total_steps = total_steps
         self.hooks = hooks
@@ -303,6 +333,9 @@ class MetricsCallback(BaseCallback):
             "steps_per_s": round(steps_per_s, 1),
             **{f"curriculum_{k}": v for k, v in self.curriculum.applied_params.items()},
         }
+        if self.exploration.applied is not None:
+            metrics["log_std_ceiling"] = round(self.exploration.applied, 4)
+            metrics["log_std_mean"] = round(float(cast(torch.Tensor, self.model.policy.log_std).detach().mean()), 4)
         with open(self.path, "a") as log:
             log.write(json.dumps(metrics) + "\n")
         # The last rollout may overshoot total_steps (whole rollouts only): nothing is left then.
@@ -453,9 +486,12 @@ def train(
     curriculum = CurriculumCallback(Curriculum(config.curriculum))
     episodes = EpisodeStatsCallback(task_entry(config.task).trial_events)
     stopper = StopCallback(stop or threading.Event())
-    metrics = MetricsCallback(run_dir, config.training.total_steps, list(hooks or []), episodes, curriculum)
+    exploration = ExplorationCallback(config.ppo.log_std_ceiling, config.training.total_steps)
+    metrics = MetricsCallback(
+        run_dir, config.training.total_steps, list(hooks or []), episodes, curriculum, exploration
+    )
     checkpoints = CheckpointCallback(run_dir, config.training.checkpoint_every_steps)
-    callbacks = CallbackList([curriculum, episodes, metrics, checkpoints, stopper])
+    callbacks = CallbackList([curriculum, exploration, episodes, metrics, checkpoints, stopper])
     start = time.perf_counter()
     remaining = config.training.total_steps - model.num_timesteps
     policy = None

@@ -228,3 +228,26 @@ def test_init_from_refuses_a_user_with_other_spaces_or_another_network(tmp_path)
         train(dataclasses.replace(base, training=training, ppo=ppo), tmp_path / "b")
     with pytest.raises(ConfigError, match="no run folder or shipped user"):
         train(dataclasses.replace(base, training=dataclasses.replace(training, init_from="nobody")), tmp_path / "c")
+
+
+def test_the_exploration_ceiling_falls_with_the_steps_and_caps_every_actions_noise(tmp_path):
+    config = dataclasses.replace(
+        tiny_config(), ppo=dataclasses.replace(tiny_config().ppo, log_std_init=0.0, log_std_ceiling=(-0.5, -2.5))
+    )
+    result = train(config, tmp_path)
+    lines = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    # Applied at each rollout's start: -0.5 at step 0, then 2.0 lower over the 512 steps, by the step count.
+    total = config.training.total_steps
+    assert [line["log_std_ceiling"] for line in lines] == pytest.approx(
+        [-0.5 - 2.0 * (line["step"] - ROLLOUT) / total for line in lines]
+    )
+    # SB3 started the noise at log std 0; the first rollout already sampled under the ceiling.
+    assert all(line["log_std_mean"] <= line["log_std_ceiling"] + 0.05 for line in lines)
+    final = PPO.load(result.policy, device="cpu")
+    last_ceiling = -0.5 - 2.0 * (result.steps_done - ROLLOUT) / total
+    assert float(final.policy.log_std.detach().max()) <= last_ceiling + 0.05
+
+
+def test_the_exploration_ceiling_takes_two_numbers():
+    with pytest.raises(ConfigError, match=r"ppo.log_std_ceiling takes \[start, final\]"):
+        PPOSettings(log_std_ceiling=(-1.0,))
