@@ -57,6 +57,13 @@ def field_range(field: dataclasses.Field) -> Range | None:
     return field.metadata.get(_RANGE)
 
 
+def _numbers(value: Any) -> list[Any]:
+    """The items of a value, tuples and lists (of tuples) flattened: each must be a number in range."""
+    if isinstance(value, tuple | list):
+        return [item for part in value for item in _numbers(part)]
+    return [value]
+
+
 def check_bounds(config: Any) -> None:
     """Raise ``ValueError`` naming the first field of the dataclass ``config`` outside its declared range."""
     for field in dataclasses.fields(config):
@@ -64,7 +71,7 @@ def check_bounds(config: Any) -> None:
         value = getattr(config, field.name)
         if allowed is None or value is None:
             continue
-        for item in value if isinstance(value, tuple | list) else (value,):
+        for item in _numbers(value):
             if isinstance(item, bool) or not isinstance(item, int | float):
                 raise ValueError(f"{field.name} must be a number, not {item!r}")
             if not math.isfinite(item):

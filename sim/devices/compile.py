@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from sim.devices.bundle import read_bundle
+from sim.devices.elements import Element, find_elements
 from sim.devices.limits import UNSTABLE_DEVICE_ADVICE, DeviceRejected
 from sim.devices.mjcf import check_mjcf
 
@@ -42,9 +43,12 @@ class DeviceSummary:
     """
     bbox_max_m: tuple[float, float, float]
     """Upper corner of that box."""
+    elements: tuple[Element, ...] = ()
+    """Its interactive elements (buttons, switches, knobs, sliders, sticks, displays; :mod:`.elements`)."""
 
     def to_dict(self) -> dict[str, Any]:
         summary = asdict(self)
+        summary["elements"] = [element.to_dict() for element in self.elements]
         return {key: list(value) if isinstance(value, tuple) else value for key, value in summary.items()}
 
     @classmethod
@@ -57,6 +61,8 @@ class DeviceSummary:
             meshes=summary["meshes"],
             bbox_min_m=tuple(summary["bbox_min_m"]),
             bbox_max_m=tuple(summary["bbox_max_m"]),
+            # Devices uploaded before elements were found have none listed.
+            elements=tuple(Element.from_dict(element) for element in summary.get("elements", ())),
         )
 
 
@@ -95,6 +101,7 @@ def compile_model(files: dict[str, bytes], main: str) -> tuple[Any, Any, DeviceS
         meshes=model.nmesh,
         bbox_min_m=(float(low[0]), float(low[1]), float(low[2])),
         bbox_max_m=(float(high[0]), float(high[1]), float(high[2])),
+        elements=find_elements(model),
     )
     from sim.body import BodyConfig
 

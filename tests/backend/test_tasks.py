@@ -36,7 +36,7 @@ def test_the_tasks_are_listed_with_their_parameters_as_json_schema(server: Serve
     assert answer.status_code == 200, answer.text
     assert anonymous.status_code == 401
     tasks = {task["name"]: task for task in answer.json()["tasks"]}
-    assert list(tasks) == ["choice_reaction", "pointing", "remote_driving", "tracking"]
+    assert list(tasks) == ["choice_reaction", "device", "pointing", "remote_driving", "tracking"]
     for task in tasks.values():
         assert task["parameters"]["type"] == task["job_parameters"]["type"] == "object"
         assert task["parameters"]["properties"] and task["env_id"].startswith("sim/")
@@ -127,7 +127,7 @@ def test_the_tasks_are_described_once_and_a_failure_is_asked_again(tmp_path: Pat
     )
     catalog = TaskCatalog(timeout_s=60, command=python(code))
     assert catalog.task("pointing") is not None and catalog.task("nonesuch") is None
-    assert [task.name for task in catalog.describe().tasks][1] == "pointing"
+    assert [task.name for task in catalog.describe().tasks][2] == "pointing"
     assert runs.read_text() == "x"
     failing = TaskCatalog(timeout_s=60, command=python(f"open({str(runs)!r}, 'a').write('y'); raise SystemExit(3)"))
     for _ in range(2):

@@ -69,7 +69,10 @@ total_steps = 1000
         ),
         ("[ppo]\nn_envs = '3'", "ppo.n_envs must be an integer"),
         ("[control]\nmode = 'torque'", "control.mode must be a string \\(one of 'relative', 'absolute'\\)"),
-        ("task = 'typing'", "unknown task 'typing'; valid tasks: choice_reaction, pointing, remote_driving, tracking"),
+        (
+            "task = 'typing'",
+            "unknown task 'typing'; valid tasks: choice_reaction, device, pointing, remote_driving, tracking",
+        ),
         ("[perception.vision]\nchannels = ['x']", "vision channels must be"),
         ("[ppo]\nbatch_size = 100000", "batch_size must not exceed"),
         ("[[curriculum]]\nstep = 0\n[curriculum.task_params]\nsize = 1", r"unknown task parameter\(s\) \['size'\]"),

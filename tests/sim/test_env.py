@@ -161,7 +161,7 @@ def test_tactile_reports_a_non_negative_force():
 
 
 def test_unknown_task_lists_the_valid_ones():
-    with pytest.raises(ValueError, match="valid tasks: choice_reaction, pointing, remote_driving, tracking"):
+    with pytest.raises(ValueError, match="valid tasks: choice_reaction, device, pointing, remote_driving, tracking"):
         SimUserEnv(task="typing")
 
 
@@ -179,7 +179,7 @@ def test_every_task_is_registered_and_import_sim_stays_light():
     from sim.registration import env_id
     from sim.tasks import TASKS
 
-    assert set(TASKS) == {"pointing", "tracking", "remote_driving", "choice_reaction"}
+    assert set(TASKS) == {"pointing", "tracking", "remote_driving", "choice_reaction", "device"}
     assert [env_id(name) for name in sorted(TASKS)] == [
         "sim/ChoiceReaction-v0", "sim/Pointing-v0", "sim/RemoteDriving-v0", "sim/Tracking-v0",
     ]  # fmt: skip

@@ -215,7 +215,7 @@ def test_a_plugin_task_registers_trains_and_is_evaluated_by_its_own_evaluation(
     plugin: dict[str, str], tmp_path: Path
 ) -> None:
     result = json.loads(run(plugin, "-c", CHECKS, str(tmp_path)).splitlines()[-1])
-    assert result["tasks"] == ["choice_reaction", "pointing", "remote_driving", "touch", "tracking"]
+    assert result["tasks"] == ["choice_reaction", "device", "pointing", "remote_driving", "touch", "tracking"]
     assert result["env_id"] == "sim/Touch-v0" and result["registered"]
     assert {"touched", "timeout", "reward_touch", "effort"} <= set(result["info"])
     assert result["training_success_rate"] == 1.0
@@ -238,7 +238,7 @@ def test_python_m_sim_tasks_lists_the_plugin_task_with_its_parameters(plugin: di
         "type": "number", "exclusiveMinimum": 0, "maximum": 2, "default": 0.1, "description": "Radius of the sphere.",
     }  # fmt: skip
     assert list(touch["job_parameters"]["properties"]) == ["sphere_radius_m"]
-    assert set(described) == {"choice_reaction", "pointing", "remote_driving", "touch", "tracking"}
+    assert set(described) == {"choice_reaction", "device", "pointing", "remote_driving", "touch", "tracking"}
 
 
 def test_a_plugin_package_that_does_not_exist_is_named(plugin: dict[str, str]) -> None:

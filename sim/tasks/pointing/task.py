@@ -226,13 +226,11 @@ class PointingTask:
         return spec
 
     def _attach_device(self, spec: mujoco.MjSpec) -> None:
-        from sim.devices import load_device_spec  # only device scenes pay for the bundle checks
+        from sim.devices.placement import attach_device  # only device scenes pay for the bundle checks
 
         c = self.config
-        quat = np.zeros(4)
-        mujoco.mju_euler2Quat(quat, np.radians(c.device_euler_deg), "xyz")
-        frame = spec.worldbody.add_frame(pos=self._shoulder + np.array(c.device_position_m), quat=quat)
-        spec.attach(load_device_spec(Path(c.device_path)), prefix=DEVICE_PREFIX, frame=frame)
+        origin = self._shoulder + np.array(c.device_position_m)
+        attach_device(spec, Path(c.device_path), origin, c.device_euler_deg, DEVICE_PREFIX)
 
     def bind(self, model: mujoco.MjModel) -> None:
         body_id = model.body(self.prefix + "target").id
