@@ -36,6 +36,18 @@ class HealthOut(BaseModel):
     detail: str | None = Field(default=None, description="What is down, in one line; null when nothing is.")
 
 
+class DeviceElement(BaseModel):
+    """An interactive element of a device, found by its name (``docs/devices.md``)."""
+
+    model_config = ConfigDict(frozen=True)
+
+    name: str = Field(description="The joint's name (a stick of two hinges: their common stem), or the display geom's.")
+    kind: Literal["button", "switch", "knob", "slider", "stick", "display"]
+    joints: list[str] = Field(description="Its joints: one, a stick's x and y hinges, or none for a display.")
+    range: tuple[float, float] = Field(description="The joint's range: m for slide joints, rad for hinges and balls.")
+    stiffness: float = Field(description="The joint's spring: N/m or N·m/rad.")
+
+
 class DeviceSummary(BaseModel):
     """What the compiled device contains (as ``python -m sim.devices`` reports it)."""
 
@@ -48,6 +60,10 @@ class DeviceSummary(BaseModel):
     meshes: int = Field(description="Mesh assets.")
     bbox_min_m: tuple[float, float, float] = Field(description="Lower corner of the box around all non-plane geoms.")
     bbox_max_m: tuple[float, float, float] = Field(description="Upper corner of that box.")
+    elements: list[DeviceElement] = Field(
+        default_factory=list,
+        description="Its interactive elements: buttons, switches, knobs, sliders, sticks and displays.",
+    )
 
 
 class DeviceOut(BaseModel):
@@ -65,22 +81,6 @@ class DeviceOut(BaseModel):
 
 #: A shipped user's name, as ``sim/users/<name>`` holds it.
 _SHIPPED_USER = re.compile(r"shipped:[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
-
-
-class TrainJobIn(BaseModel):
-    """Train a simulated user."""
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-    kind: Literal[JobKind.TRAIN]
-    task: dict[str, Any] = Field(
-        description=(
-            "A run config as `simuser train` reads it from TOML, tables as objects: task, task_params, "
-            "action_rate_hz, perception, control, ppo, training, curriculum. Unset keys keep their defaults; "
-            "the job stores the resolved config."
-        ),
-        examples=[{"task_params": {"targets_per_episode": 3}, "training": {"total_steps": 100000}}],
-    )
 
 
 #: MJCF names the API accepts as target sites (anchored: pydantic searches a pattern rather than matching it whole).
@@ -122,6 +122,30 @@ class DevicePlacementIn(BaseModel):
             "Unset: every site whose name starts with 'target'."
         ),
         examples=[["target_play", "target_stop"]],
+    )
+
+
+class TrainJobIn(BaseModel):
+    """Train a simulated user."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    kind: Literal[JobKind.TRAIN]
+    task: dict[str, Any] = Field(
+        description=(
+            "A run config as `simuser train` reads it from TOML, tables as objects: task, task_params, "
+            "action_rate_hz, perception, control, ppo, training, curriculum. Unset keys keep their defaults; "
+            "the job stores the resolved config."
+        ),
+        examples=[{"task_params": {"targets_per_episode": 3}, "training": {"total_steps": 100000}}],
+    )
+    device: DevicePlacementIn | None = Field(
+        default=None,
+        description=(
+            "One of your devices to train on, for a task that takes devices (GET /api/v1/tasks): the device task "
+            "operates its elements, pointing points at its target sites. Evaluations of the trained user use it, "
+            "placed so, unless they name another."
+        ),
     )
 
 

@@ -210,17 +210,26 @@ def _train(
     problems = request_problems(claim.config)
     if problems:
         raise JobError(problems[0])
-    config = from_mapping(RunConfig, claim.config)
+    checkpoint = latest_checkpoint(files.run_dir)
+    if checkpoint is None and files.run_dir.exists():
+        # An earlier start died before its first checkpoint: nothing to keep.
+        shutil.rmtree(files.run_dir)
+    mapping = dict(claim.config)
+    if claim.device_id is not None:
+        # The run keeps its own copy of the device, so a resume and the trained user's evaluations find it.
+        files.run_dir.mkdir(parents=True, exist_ok=True)
+        copied = files.run_dir / "device.zip"
+        device_path = copied if copied.exists() else files.run_dir / "device.xml"
+        if not device_path.exists():
+            device_path = _copy_device(claim.device_id, sessions, artifacts_dir, files.run_dir)
+        mapping["task_params"] = {**(mapping.get("task_params") or {}), "device_path": str(device_path)}
+    config = from_mapping(RunConfig, mapping)
     # The job names its starting user by reference; only here does it become a folder, checked for ownership.
     start = (
         _user_folder(config.training.init_from, claim.owner_id, sessions, artifacts_dir)
         if config.training.init_from
         else None
     )
-    checkpoint = latest_checkpoint(files.run_dir)
-    if checkpoint is None and files.run_dir.exists():
-        # An earlier start died before its first checkpoint: nothing to keep.
-        shutil.rmtree(files.run_dir)
     resumed_from = checkpoint[0] if checkpoint is not None else None
     beat.record(steps_done=resumed_from or 0, total_steps=config.training.total_steps, resumed_from_step=resumed_from)
     result = train(
@@ -251,13 +260,15 @@ def _evaluate(
     if placement is not None:
         # The results keep their own copy: the replay and a rerun still work once the upload is deleted.
         device_path = _copy_device(claim.device_id, sessions, artifacts_dir, files.results_dir)
-        variant = variant or "device"
         task_params |= {
             "device_path": str(device_path),
             "device_position_m": placement["position_m"],
             "device_euler_deg": placement["euler_deg"],
-            "target_sites": placement.get("target_sites") or (),
         }
+        if "target_sites" in placement:
+            # Pointing's targets (the API sets its variant to "device" unless the job names another).
+            variant = variant or "device"
+            task_params["target_sites"] = placement.get("target_sites") or ()
     episodes = int(task["episodes"])
     beat.record(episodes_done=0, total_episodes=episodes)
     started = time.monotonic()

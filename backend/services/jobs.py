@@ -21,7 +21,7 @@ from scipy.spatial.transform import Rotation
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
-from backend.schemas import EvaluateTaskIn, JobState, TaskOut
+from backend.schemas import DevicePlacementIn, EvaluateTaskIn, JobState, TaskOut
 from backend.services import quotas, trained_users
 from backend.services.children import ChildTimedOut, python_module, run_child
 from backend.services.devices import CHECKER_ERROR_PREFIX
@@ -166,21 +166,78 @@ def check_start(session: Session, owner_id: int, init_from: object) -> None:
     _succeeded_training(session, owner_id, job_id)
 
 
-def submit_train_job(session: Session, queue: JobQueue, limits: Limits, *, owner_id: int, task: dict[str, Any]) -> Job:
+def submit_train_job(
+    session: Session,
+    queue: JobQueue,
+    limits: Limits,
+    catalog: TaskCatalog | None = None,
+    *,
+    owner_id: int,
+    task: dict[str, Any],
+    device: DevicePlacementIn | None = None,
+) -> Job:
     """Check a training config and the owner's quotas, store the job with the resolved config, commit, then
-    enqueue it."""
+    enqueue it. With ``device`` (one of the owner's, for a task that takes devices, described by ``catalog``) the
+    training runs on it: its placement becomes the config's device parameters, and the worker gives the run its
+    copy of the upload."""
     problems = request_problems(task)
     if problems:
         raise JobRejected("; ".join(problems[:3]))
     training = task.get("training")
     check_start(session, owner_id, training.get("init_from") if isinstance(training, dict) else None)
+    device_id = None
+    if device is not None:
+        assert catalog is not None, "a training on a device needs the task catalog"
+        device_id = str(device.id)
+        task = _on_device(session, catalog, owner_id, task, device)
     config = check_train_config(task, timeout_s=limits.check_timeout_s)
+    if device_id is not None:
+        # Only a check's stand-in: the worker names the run's own copy of the upload.
+        config["task_params"].pop("device_path", None)
     steps = int(config.get("training", {}).get("total_steps", 0))
     if steps < 1:
         # The command line may train 0 steps to copy a user; a job that trains nothing is a mistake.
         raise JobRejected(f"training.total_steps must be at least 1 for a training job, not {steps}")
     quotas.check_job(session, limits.artifacts_dir, owner_id, limits.quotas, kind=JobKind.TRAIN, training_steps=steps)
-    return _submit(session, queue, Job(owner_id=owner_id, kind=JobKind.TRAIN.value, config=config))
+    return _submit(session, queue, Job(owner_id=owner_id, kind=JobKind.TRAIN.value, config=config, device_id=device_id))
+
+
+#: The file name the config check is given for a training's device; the worker replaces it with the run's copy.
+DEVICE_STAND_IN = "device.xml"
+
+
+def _on_device(
+    session: Session, catalog: TaskCatalog, owner_id: int, task: dict[str, Any], device: DevicePlacementIn
+) -> dict[str, Any]:
+    """``task`` with the device's placement in its task parameters, checked: the owner's device, a task that takes
+    devices, elements (or target sites) it can use, within reach."""
+    name = str(task.get("task", "pointing"))
+    described = catalog.task(name)
+    if described is None:
+        raise JobRejected(f"task {name!r} is not one this server runs")
+    if not described.takes_devices:
+        takers = [other.name for other in catalog.describe().tasks if other.takes_devices]
+        raise JobRejected(f"the {name} task takes no device; train {' or '.join(takers)} users on one")
+    stored = owned_device(session, owner_id, str(device.id))
+    placement = resolved_placement(described, device.model_dump(mode="json"))
+    params = dict(task.get("task_params") or {})
+    if takes(described, "variant"):
+        params.setdefault("variant", "device")
+        sites = list(stored.summary.get("sites", []))
+        wanted = device.target_sites or [site for site in sites if site.startswith(TARGET_SITE_PREFIX)]
+        if params["variant"] == "device" and (not wanted or any(site not in sites for site in wanted)):
+            raise JobRejected(
+                f"device {device.id} has no target sites to train on (sites named {TARGET_SITE_PREFIX}*, or those "
+                f"device.target_sites names; its sites: {', '.join(sites) or 'none'})"
+            )
+        if device.target_sites:
+            params["target_sites"] = list(device.target_sites)
+    else:
+        check_has_elements(stored)
+    _check_reach(session, str(device.id), placement)
+    params |= {"device_path": DEVICE_STAND_IN, "device_position_m": placement["position_m"],
+               "device_euler_deg": placement["euler_deg"]}  # fmt: skip
+    return {**task, "task_params": params}
 
 
 def _succeeded_training(session: Session, owner_id: int, job_id: str) -> Job:
@@ -229,12 +286,40 @@ def prepare_evaluate_job(session: Session, catalog: TaskCatalog, *, owner_id: in
     # Only the parameters the request changes: the rest are the trained user's.
     config["task_params"] = resolved_task_params(described, task.task_params)
     device_id = None
-    if task.device is not None:
+    trained_on = _trained_device(session, source_id) if source_id is not None and task.device is None else None
+    if trained_on is not None:
+        # A user trained on a device is evaluated on it, placed as it was trained, unless the request says else.
+        device_id, config["device"] = trained_on
+    elif task.device is not None:
         device_id = str(task.device.id)
-        _check_device_targets(session, owner_id, device_id, task)
+        _check_device(session, owner_id, device_id, task, described)
         config["device"] = resolved_placement(described, config["device"])
         _check_reach(session, device_id, config["device"])
+    if config.get("device") is not None:
+        if not takes(described, "variant"):
+            config["device"].pop("target_sites", None)  # a task without target variants operates the device
+        elif config.get("variant") is None:
+            config["variant"] = "device"
     return Job(owner_id=owner_id, kind=JobKind.EVALUATE.value, config=config, device_id=device_id)
+
+
+def _trained_device(session: Session, training_job_id: str) -> tuple[str, dict[str, Any]] | None:
+    """The device a training job trained on, and its placement there, if it trained on one."""
+    source = session.get(Job, training_job_id)
+    if source is None or source.device_id is None:
+        return None
+    if session.get(Device, source.device_id) is None:
+        raise JobRejected(
+            f"the device training job {training_job_id} trained on was deleted; name a device in task.device"
+        )
+    params = source.config.get("task_params") or {}
+    placement = {
+        "id": source.device_id,
+        "position_m": params.get("device_position_m"),
+        "euler_deg": params.get("device_euler_deg"),
+        "target_sites": params.get("target_sites") or None,
+    }
+    return str(source.device_id), placement
 
 
 def _check_applicable(task: EvaluateTaskIn, described: TaskOut, tasks: Sequence[TaskOut]) -> None:
@@ -265,11 +350,21 @@ def _shipped_user_config(user: str, *, field: str) -> dict[str, Any]:
     return shipped.config
 
 
-def _check_device_targets(session: Session, owner_id: int, device_id: str, task: EvaluateTaskIn) -> None:
-    """The device must be the owner's, and have the target sites the evaluation points at."""
+def owned_device(session: Session, owner_id: int, device_id: str) -> Device:
+    """The owner's device ``device_id``; another user's reads as missing."""
     device = session.get(Device, device_id)
     if device is None or device.owner_id != owner_id:
         raise JobRejected(f"no device {device_id} in your account; upload it with POST /api/v1/devices")
+    return device
+
+
+def _check_device(session: Session, owner_id: int, device_id: str, task: EvaluateTaskIn, described: TaskOut) -> None:
+    """The device must be the owner's, and have what the evaluation uses: the target sites it points at, or, for a
+    task without target variants (operating a device), interactive elements."""
+    device = owned_device(session, owner_id, device_id)
+    if not takes(described, "variant"):
+        check_has_elements(device)
+        return
     if task.variant not in (None, "device"):
         return
     assert task.device is not None
@@ -283,6 +378,15 @@ def _check_device_targets(session: Session, owner_id: int, device_id: str, task:
         raise JobRejected(
             f"device {device_id} has no site named {TARGET_SITE_PREFIX}*; name its target sites so, or list them in "
             f"device.target_sites (its sites: {listed})"
+        )
+
+
+def check_has_elements(device: Device) -> None:
+    """`JobRejected` for a device without interactive elements (an upload from before they were found, or scenery)."""
+    if not device.summary.get("elements"):
+        raise JobRejected(
+            f"device {device.id} has no interactive elements (joints named button*, switch*, knob*, slider*, stick*; "
+            "see docs/devices.md); add them and upload it again"
         )
 
 

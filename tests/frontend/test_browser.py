@@ -4,7 +4,8 @@ CLI. The whole flow (flow.mjs) signs in, uploads a device and sees a bad one ref
 the device, watches the progress reach 100 %, checks the results against the API's summary, downloads the report,
 opens the replay and waits for its scene, compares two evaluations, deletes the device and signs out. The study
 flow (studies.mjs) plans a design study over a device with a grid, sees a plan out of reach refused, follows the
-study to its end and checks its results against the API's analysis.
+study to its end and checks its results against the API's analysis. The device flow (devices.mjs) trains a user on
+an uploaded panel of buttons from its card and evaluates it there.
 
 Screenshots of every page land in ``test-artifacts/screenshots/`` and each flow's log in
 ``test-artifacts/browser-<flow>.log``; the time from "Replay" to the viewer's first scene frame is printed.
@@ -101,6 +102,11 @@ def test_a_designer_goes_through_the_whole_flow_in_the_browser(platform: Server)
     timing = [line for line in output.splitlines() if line.startswith("replay_first_frame_ms:")]
     assert timing, "the flow did not measure the replay"
     print(f"Replay -> first scene frame: {timing[0].split(':', 1)[1].strip()} ms")
+
+
+@pytest.mark.slow
+def test_a_designer_trains_a_user_on_their_own_device_in_the_browser(platform: Server) -> None:
+    _run_flow(platform, "trainer", "devices.mjs", FLOW_TIMEOUT_S, TRAINING_TIMEOUT_S=str(EVALUATION_TIMEOUT_S))
 
 
 @pytest.mark.slow

@@ -68,7 +68,9 @@ def submit_job(
     try:
         limits = jobs.Limits.from_settings(settings)
         if isinstance(job, TrainJobIn):
-            submitted = jobs.submit_train_job(session, queue, limits, owner_id=user.id, task=job.task)
+            submitted = jobs.submit_train_job(
+                session, queue, limits, tasks, owner_id=user.id, task=job.task, device=job.device
+            )
         else:
             assert isinstance(job, EvaluateJobIn)
             submitted = jobs.submit_evaluate_job(session, queue, limits, tasks, owner_id=user.id, task=job.task)

@@ -4,7 +4,7 @@
 import { detailLines } from './api.js';
 import { field, h, replace, uniqueId } from './dom.js';
 import { shortId } from './format.js';
-import { boundsOf, defaultPlacement, findTask, parameterFields, placementSchema } from './schema.js';
+import { boundsOf, defaultPlacement, findTask, parameterFields, placementSchema, plainText } from './schema.js';
 
 /** A run config's task when it names none (as sim's RunConfig), and the task the forms train users for. */
 export const DEFAULT_TASK = 'pointing';
@@ -21,7 +21,7 @@ export function schemaInput(schema, name, step) {
 }
 
 /** A declaration's description without its reStructuredText quotes. */
-export const plainText = (text) => (text ?? '').replaceAll('``', '');
+export { plainText };
 
 /** A trained user as an option: shipped, or a training of this account; a user of another task says which. */
 export function userOption(user, tasks) {

@@ -32,6 +32,9 @@ export function wordsOf(name) {
 }
 
 /** A form label for a parameter: 'dwell_time_s' → 'Dwell time (s)'. */
+/** A docstring as plain text: without reStructuredText's double backquotes. */
+export const plainText = (text) => (text ?? '').replaceAll('``', '');
+
 export function labelOf(name) {
   const words = wordsOf(name);
   const unit = unitOf(name);
@@ -136,7 +139,7 @@ export function parameterFields(schema) {
     .filter(([, item]) => item.type === 'number' || item.type === 'integer')
     .map(([name, item]) => {
       const range = rangeText(item, unitOf(name));
-      const hint = [item.description, `${range.charAt(0).toUpperCase()}${range.slice(1)}.`].filter(Boolean).join(' ');
+      const hint = [plainText(item.description), `${range.charAt(0).toUpperCase()}${range.slice(1)}.`].filter(Boolean).join(' ');
       return { name, label: labelOf(name), hint, value: item.default, ...boundsOf(item), step: stepOf(item) };
     });
 }

@@ -138,10 +138,22 @@ function deviceCard(device, signal, refresh) {
         h('dt', {}, 'Uploaded'), h('dd', {}, dateTime(device.created_at)),
         h('dt', {}, 'Contents'), h('dd', {}, [plural(summary.bodies, 'body', 'bodies'), plural(summary.geoms, 'geom'), plural(summary.joints, 'joint'), plural(summary.meshes, 'mesh', 'meshes')].join(', ')),
         h('dt', {}, 'Size'), h('dd', {}, `${size.map((metres) => number(metres * 100, 1)).join(' × ')} cm`),
-        h('dt', {}, 'Sites'), h('dd', {}, summary.sites.length ? summary.sites.join(', ') : 'none')),
+        h('dt', {}, 'Sites'), h('dd', {}, summary.sites.length ? summary.sites.join(', ') : 'none'),
+        h('dt', {}, 'Elements'), h('dd', { dataset: { testid: 'elements' } }, elementsText(summary.elements ?? []))),
       h('div', { class: 'actions' },
         h('button', { type: 'button', onclick: () => navigate(`/jobs/new?device=${device.id}`) }, 'Evaluate on this device'),
+        (summary.elements ?? []).some((element) => element.kind !== 'display')
+          ? h('button', { type: 'button', onclick: () => navigate(`/jobs/new?kind=train&device=${device.id}`) }, 'Train a user on this device')
+          : null,
         remove)));
+}
+
+/** The device's interactive elements by kind: "2 buttons (button_ok, button_cancel), 1 display (display_main)". */
+export function elementsText(elements) {
+  if (!elements.length) return 'none (name joints button*, switch*, knob*, slider*, stick* to operate them)';
+  const byKind = new Map();
+  for (const element of elements) byKind.set(element.kind, [...(byKind.get(element.kind) ?? []), element.name]);
+  return [...byKind].map(([kind, names]) => `${plural(names.length, kind, kind === 'switch' ? 'switches' : undefined)} (${names.join(', ')})`).join(', ');
 }
 
 async function loadPreview(device, container, signal) {

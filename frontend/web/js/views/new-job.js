@@ -22,6 +22,15 @@ import { navigate, notice } from '../ui.js';
 import { validateEvaluateTask, validateTrainTask } from '../validate.js';
 
 const DEFAULT_TOTAL_STEPS = 1_000_000;
+/** The task that operates a device's elements, and the shipped users a training of it may start from besides its
+ * own: choice reaction's observe what it observes (a button to press, touch), so their weights carry over. */
+const DEVICE_TASK = 'device';
+const DEVICE_TASK_STARTS = ['device', 'choice_reaction'];
+
+/** Whether a device has elements a user can operate (buttons, switches, knobs, sliders, sticks). */
+export function isOperable(device) {
+  return (device?.summary.elements ?? []).some((element) => element.kind !== 'display');
+}
 
 export async function renderNewJob(root, { query, signal }) {
   root.append(h('h1', {}, 'New job'));
@@ -56,10 +65,11 @@ function buildForm({ users, devices, tasks, limits, query }) {
 
   // The task's target layout (its variant).
   const taskSelect = h('select', { name: 'task' });
-  const trainedTask = findTask(tasks, DEFAULT_TASK);
+  const pointingTask = findTask(tasks, DEFAULT_TASK);
+  const deviceTask = findTask(tasks, DEVICE_TASK);
   fields.variant = field('Task', taskSelect, {
     name: 'variant',
-    hint: plainText(propertiesOf(trainedTask.parameters).variant?.description),
+    hint: plainText(propertiesOf(pointingTask.parameters).variant?.description),
   });
 
   // Trained user (evaluation) or starting point (training).
@@ -68,11 +78,20 @@ function buildForm({ users, devices, tasks, limits, query }) {
     name: 'user',
     hint: 'A user shipped with simuser, or one of your succeeded training jobs.',
   });
-  // Only a user of the task the form trains can start a training.
-  const startSelect = h('select', { name: 'init_from' },
-    h('option', { value: '' }, 'Nothing: random initial weights'),
-    users.filter((user) => user.source === 'shipped' && taskOf(user) === trainedTask.name)
-      .map((user) => h('option', { value: user.id }, `Shipped user ${user.name}`)));
+  // Only a user of the task the form trains (or, on a device, one that observes the same) can start a training.
+  const startSelect = h('select', { name: 'init_from' });
+  let startsShown = null;
+  const syncStarts = () => {
+    const taskInfo = trainedTask();
+    if (startsShown === taskInfo.name) return;
+    startsShown = taskInfo.name;
+    const starts = taskInfo.name === DEVICE_TASK ? DEVICE_TASK_STARTS : [taskInfo.name];
+    const offered = users.filter((user) => user.source === 'shipped' && starts.includes(taskOf(user)));
+    replace(startSelect, h('option', { value: '' }, 'Nothing: random initial weights'),
+      offered.map((user) => h('option', { value: user.id }, `Shipped user ${user.name}`)));
+    // On a device, start where the weights carry over.
+    if (taskInfo.name === DEVICE_TASK && offered.length) startSelect.value = offered[0].id;
+  };
   fields.init_from = field('Start from', startSelect, {
     name: 'init_from',
     hint: 'Fine-tune a shipped user: the run takes its config (perception, control, network) and weights, with the task parameters below throughout (no curriculum).',
@@ -80,19 +99,28 @@ function buildForm({ users, devices, tasks, limits, query }) {
   userSelect.append(...users.map((user) => userOption(user, tasks)));
   const chosenUser = () => users.find((user) => user.id === userSelect.value);
   /** The evaluated user's task: what its targets, device and task parameters may be (none for some tasks). */
-  const evaluatedTask = () => findTask(tasks, taskOf(chosenUser())) ?? trainedTask;
+  const evaluatedTask = () => findTask(tasks, taskOf(chosenUser())) ?? pointingTask;
   const preselected = query.get('user');
   if (preselected && users.some((user) => user.id === preselected)) userSelect.value = preselected;
 
-  // Device and its placement (evaluation only).
-  const deviceSelect = h('select', { name: 'device' },
-    h('option', { value: '' }, 'No device: the task’s targets only'),
-    devices.map((device) => h('option', { value: device.id }, `${device.name} (${device.filename})`)));
+  // Device and its placement: evaluated on, or (a device with elements) trained on.
+  const deviceSelect = h('select', { name: 'device' });
   fields.device = field('Device', deviceSelect, { name: 'device' });
   const wantedDevice = query.get('device');
-  if (wantedDevice && devices.some((device) => device.id === wantedDevice)) deviceSelect.value = wantedDevice;
-  // Placed as the task that takes devices declares it: its defaults, bounds and description.
-  Object.assign(fields, placementFields(tasks.find((task) => task.takes_devices) ?? trainedTask));
+  let devicesShown = null;
+  const syncDeviceOptions = () => {
+    const training = kind() === 'train';
+    if (devicesShown === training) return;
+    devicesShown = training;
+    const chosen = deviceSelect.value || wantedDevice;
+    const offered = training ? devices.filter(isOperable) : devices;
+    replace(deviceSelect,
+      h('option', { value: '' }, training ? 'No device: pointing at the task’s targets' : 'No device: the task’s targets only'),
+      offered.map((device) => h('option', { value: device.id }, `${device.name} (${device.filename})`)));
+    deviceSelect.value = offered.some((device) => device.id === chosen) ? chosen : '';
+  };
+  // Placed as pointing declares it (the device task's bounds are the same): its defaults, bounds and description.
+  Object.assign(fields, placementFields(pointingTask.takes_devices ? pointingTask : tasks.find((task) => task.takes_devices)));
   const sitesBox = h('div', { class: 'sites' });
   const sitesError = h('p', { class: 'field-error', hidden: true });
   fields.target_sites = h('fieldset', { class: 'sites-field' },
@@ -107,6 +135,8 @@ function buildForm({ users, devices, tasks, limits, query }) {
   sitesBox.addEventListener('change', () => fields.target_sites.showError(null));
   const placement = h('div', { class: 'placement' }, fields.position_m, fields.euler_deg, fields.target_sites);
   const selectedDevice = () => devices.find((device) => device.id === deviceSelect.value) ?? null;
+  /** What a training trains: the device task on a device with elements, else pointing. */
+  const trainedTask = () => (kind() === 'train' && deviceTask && isOperable(selectedDevice()) ? deviceTask : pointingTask);
   const siteBoxes = () => [...sitesBox.querySelectorAll('input[type=checkbox]')];
 
   // Evaluation settings, with the API's defaults and bounds.
@@ -135,12 +165,20 @@ function buildForm({ users, devices, tasks, limits, query }) {
   /** The parameters shown, for whom: rendered again only when that changes, so that edits survive other changes. */
   const syncParams = () => {
     const evaluating = kind() === 'evaluate';
-    const shown = evaluating ? `evaluate:${userSelect.value}` : `train:${startSelect.value}`;
+    const shown = evaluating ? `evaluate:${userSelect.value}` : `train:${trainedTask().name}:${startSelect.value}`;
     if (shown === paramsShown) return;
     paramsShown = shown;
     const config = evaluating ? chosenUser()?.config : startConfig();
-    renderParams(evaluating ? evaluatedTask() : trainedTask, config?.task_params);
+    // A start of another task (choice reaction for the device task) brings no parameters of this one.
+    const sameTask = evaluating || taskOf(users.find((user) => user.id === startSelect.value)) === trainedTask().name;
+    renderParams(evaluating ? evaluatedTask() : trainedTask(), sameTask ? config?.task_params : undefined);
   };
+
+  // What the user does with the device (the device task's goal), from its declaration.
+  const goalSchema = propertiesOf(deviceTask?.job_parameters ?? {}).goal;
+  const goalSelect = h('select', { name: 'goal' },
+    (goalSchema?.enum ?? []).map((goal) => h('option', { value: goal, selected: goal === 'choice_reaction' }, goal.replaceAll('_', ' '))));
+  fields.goal = field('Goal on the device', goalSelect, { name: 'goal', hint: plainText(goalSchema?.description) });
 
   const totalSteps = numberInput(DEFAULT_TOTAL_STEPS, { step: 1000, min: 1, name: 'total_steps' });
   fields.total_steps = field('Training budget (total environment steps)', totalSteps, {
@@ -150,7 +188,6 @@ function buildForm({ users, devices, tasks, limits, query }) {
 
   const deviceSet = h('fieldset', {}, h('legend', {}, 'Device'), fields.device, placement);
   const evaluateSection = h('div', {},
-    deviceSet,
     h('fieldset', {}, h('legend', {}, 'Evaluation'), h('div', { class: 'grid' }, fields.episodes, fields.rate_hz, fields.seed)));
   const trainSection = h('div', {}, h('fieldset', {}, h('legend', {}, 'Budget'), fields.total_steps));
   const submit = h('button', { type: 'submit', class: 'primary' }, 'Start');
@@ -160,7 +197,7 @@ function buildForm({ users, devices, tasks, limits, query }) {
     chosenVariant = taskSelect.value;
   });
   const syncTasks = () => {
-    const taskInfo = kind() === 'evaluate' ? evaluatedTask() : trainedTask;
+    const taskInfo = kind() === 'evaluate' ? evaluatedTask() : trainedTask();
     const withDevice = kind() === 'evaluate' && selectedDevice();
     const variants = kind() === 'evaluate'
       ? taskInfo.variants.filter((variant) => variant !== DEVICE_VARIANT || withDevice)
@@ -173,6 +210,8 @@ function buildForm({ users, devices, tasks, limits, query }) {
   const syncDevice = () => {
     const device = selectedDevice();
     placement.hidden = !device;
+    // Target sites matter where they are the targets: pointing's device variant.
+    fields.target_sites.hidden = kind() === 'train' || !evaluatedTask().variants.includes(DEVICE_VARIANT);
     replace(sitesBox, device?.summary.sites.length
       ? device.summary.sites.map((site) => {
           const box = h('input', { type: 'checkbox', value: site, id: uniqueId('site'), checked: site.startsWith(TARGET_SITE_PREFIX) });
@@ -188,12 +227,16 @@ function buildForm({ users, devices, tasks, limits, query }) {
   };
   const syncKind = () => {
     const evaluating = kind() === 'evaluate';
+    syncDeviceOptions();
+    syncStarts();
+    fields.target_sites.hidden = !evaluating || !evaluatedTask().variants.includes(DEVICE_VARIANT);
     evaluateSection.hidden = !evaluating;
     trainSection.hidden = evaluating;
     fields.user.hidden = !evaluating;
     fields.init_from.hidden = evaluating;
-    fields.variant.hidden = evaluating && !evaluatedTask().variants.length;
-    deviceSet.hidden = evaluating && !evaluatedTask().takes_devices;
+    fields.variant.hidden = !(evaluating ? evaluatedTask() : trainedTask()).variants.length;
+    deviceSet.hidden = evaluating ? !evaluatedTask().takes_devices : !deviceTask;
+    fields.goal.hidden = evaluating || trainedTask().name !== DEVICE_TASK;
     submit.textContent = evaluating ? 'Start the evaluation' : 'Start the training';
     syncTasks();
     syncParams();
@@ -201,7 +244,11 @@ function buildForm({ users, devices, tasks, limits, query }) {
   for (const radio of kindRadios) radio.addEventListener('change', syncKind);
   userSelect.addEventListener('change', syncKind);
   startSelect.addEventListener('change', syncParams);
-  deviceSelect.addEventListener('change', syncDevice);
+  deviceSelect.addEventListener('change', () => {
+    syncDevice();
+    if (kind() === 'train') syncKind();
+  });
+  syncDeviceOptions();
   syncDevice();
   syncKind();
   if (!users.length) fields.user.showError('No trained users: the server ships none and you have no succeeded training yet.');
@@ -233,16 +280,22 @@ function buildForm({ users, devices, tasks, limits, query }) {
       return { kind: 'evaluate', task };
     }
     const base = startConfig();
+    const taskInfo = trainedTask();
+    const sameTask = taskOf(users.find((user) => user.id === startSelect.value)) === taskInfo.name;
     const task = {
       ...(base ?? {}),
-      task: trainedTask.name,
-      task_params: { ...(base?.task_params ?? {}), ...parameterValues(paramInputs), variant: taskSelect.value },
+      task: taskInfo.name,
+      task_params: { ...(sameTask ? (base?.task_params ?? {}) : {}), ...parameterValues(paramInputs) },
       training: { ...(base?.training ?? {}), total_steps: totalSteps.valueAsNumber },
     };
+    if (taskInfo.variants.length) task.task_params.variant = taskSelect.value;
+    if (taskInfo.name === DEVICE_TASK) task.task_params.goal = goalSelect.value;
     if (base) {
       task.training.init_from = startSelect.value;
       delete task.curriculum;
     }
+    const device = taskInfo.name === DEVICE_TASK ? selectedDevice() : null;
+    if (device) return { kind: 'train', task, device: { id: device.id, position_m: fields.position_m.values(), euler_deg: fields.euler_deg.values() } };
     return { kind: 'train', task };
   };
 
@@ -260,7 +313,7 @@ function buildForm({ users, devices, tasks, limits, query }) {
             trainedParams: chosenUser()?.config?.task_params ?? {},
             deviceSites: selectedDevice()?.summary.sites ?? null,
           })
-        : validateTrainTask(body.task, { taskInfo: trainedTask });
+        : validateTrainTask(body.task, { taskInfo: trainedTask() });
       const send = async () => {
         const job = await api.submitJob(body);
         notice(`${body.kind === 'evaluate' ? 'Evaluation' : 'Training'} ${shortId(job.id)} queued.`);
@@ -269,7 +322,7 @@ function buildForm({ users, devices, tasks, limits, query }) {
       return { errors, send };
     },
   });
-  form.append(kindSet, fields.variant, fields.user, fields.init_from, evaluateSection, paramsSet, trainSection, formError,
+  form.append(kindSet, fields.variant, fields.user, fields.init_from, deviceSet, fields.goal, evaluateSection, paramsSet, trainSection, formError,
     h('div', { class: 'actions' }, submit));
   return form;
 }
