@@ -66,11 +66,16 @@ def main() -> int:
     parser.add_argument("--steps", type=int, default=1_000_000, help="training steps (default 1,000,000)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 2000, 3000])
     parser.add_argument("--core", type=int, default=None, help="pin the worker to this core (default: the last)")
+    parser.add_argument("--keep", type=Path, default=None,
+                        help="keep the platform's data (database, the trained run) in this new folder")  # fmt: skip
     args = parser.parse_args()
+    if args.keep is not None and args.keep.exists():
+        parser.error(f"--keep {args.keep}: the folder exists; name a new one")
     mjcf, task_params, episodes = DEVICES[args.device]
     core = args.core if args.core is not None else sorted(os.sched_getaffinity(0))[-1]
     with tempfile.TemporaryDirectory() as folder:
-        data_dir = Path(folder)
+        data_dir = Path(folder) if args.keep is None else args.keep
+        data_dir.mkdir(parents=True, exist_ok=True)
         env = {**stack_env(data_dir, free_port()), "REDIS_URL": REDIS_URL,
                "REDIS_KEY_PREFIX": f"simuser-device-{uuid.uuid4().hex[:8]}:"}  # fmt: skip
         worker = ["taskset", "-c", str(core), sys.executable, "-m", "worker", "--hostname", "device@%h"]

@@ -187,3 +187,8 @@ init_from = "choice_reaction"
     assert summary["force"]["mean_peak_n"] > 0.5
     trajectories = np.load(tmp_path / "eval" / "trajectories.npz")
     assert trajectories["button_travel"].shape[1] == 4 and trajectories["button_travel"].max() >= 0.5
+    # The replay's scene and states move the buttons: their joints are in the recorded qpos.
+    scene = mujoco.MjModel.from_binary_path(str(tmp_path / "eval" / "model.mjb"))
+    addresses = [scene.joint(f"device/device/button_{i}").qposadr[0] for i in range(4)]
+    assert trajectories["qpos"].shape[1] == scene.nq
+    assert trajectories["qpos"][:, addresses].max() >= 0.005  # a button pushed in by at least half its travel

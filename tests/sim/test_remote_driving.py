@@ -1,4 +1,5 @@
 import csv
+import dataclasses
 import json
 import math
 
@@ -142,8 +143,18 @@ def test_pushing_the_knob_tilts_the_stick_and_pays_the_touch_bonus_once():
     assert env.task.stick_tilt_rad > 0.02  # pushed forward
     bonuses = [env.step(np.zeros(26, dtype=np.float32))[4]["reward_stick_bonus"] for _ in range(10)]
     assert bonuses == [0.0] * 10
+    assert info["reward_stick_touch"] == 0.0  # the paper's reward pays no touch time
     env.reset(seed=1)
     assert not env.task.touched_stick
+
+
+def test_touching_the_knob_pays_for_each_second_it_lasts_when_asked():
+    env = still_env(dataclasses.replace(stick_in_front_of_the_resting_finger(), touch_reward_per_s=2.0))
+    infos = [env.step(np.zeros(26, dtype=np.float32))[4] for _ in range(5)]
+    touching = [info["touching_stick"] for info in infos]
+    assert any(touching)
+    paid = [info["reward_stick_touch"] for info in infos]
+    assert paid == [pytest.approx(2.0 * env.control_period_s) if t else 0.0 for t in touching]
 
 
 def test_reward_terms_at_hand_computed_states():

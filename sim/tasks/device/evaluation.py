@@ -216,6 +216,12 @@ def _summary(
     if goal in PRESS_GOALS:
         summary["fitts"] = _fitts(rows)
         summary["time_by_distance"] = _time_by_distance(rows)
+        for band in summary["time_by_distance"]:
+            low, high = 100 * band["distance_min_m"], 100 * band["distance_max_m"]
+            time_s = band["mean_operate_time_s"]
+            figures[f"Press time, {low:.0f}–{high:.0f} cm away"] = (
+                "—" if time_s is None else f"{time_s:.3f} s ({band['presses']} presses)"
+            )
         if summary["fitts"] is not None:
             fitts = summary["fitts"]
             figures["Fitts' law (press time)"] = (

@@ -15,6 +15,7 @@ Reward, eq. (8), with D(d) = exp(-distance_scale · d) − 1::
 
     r = D(|fingertip − knob|) + D(|car − box|) / 10
         + stick_bonus   once, when the fingertip first touches the knob
+        + touch_reward_per_s · dt  while it touches the knob (ours, off by default)
         + parked_bonus  while the car is inside the box and slower than parked_speed_m_per_s
 
 The environment subtracts the effort cost. Episodes last ``episode_s`` and end by truncation;
@@ -79,6 +80,10 @@ class RemoteDrivingConfig:
     car_distance_weight: float = bounded(0.1, at_least=0, at_most=100)
     """Weight of the car-to-box term (the 1/10 in eq. 8)."""
     stick_bonus: float = bounded(0.8, at_least=0, at_most=1000)
+    touch_reward_per_s: float = bounded(0.0, at_least=0, at_most=1000)
+    """Reward for each second the fingertip touches the knob (0: the paper's; only the first touch pays). The
+    shipped user hovers a few centimetres short of the knob in half the episodes it loses: eq. 8 pays little
+    for the last centimetres, and the one-off bonus pays nothing for staying on the stick."""
     parked_bonus: float = bounded(8.0, at_least=0, at_most=1000)
     episode_s: float = bounded(10.0, above=0, at_most=600)
     car_min_start_distance_m: float = bounded(0.0, at_least=0, at_most=10)
@@ -223,6 +228,7 @@ class RemoteDrivingTask:
             "fingertip_stick": distance_reward(finger_distance, c.distance_scale),
             "car_target": c.car_distance_weight * distance_reward(car_distance, c.distance_scale),
             "stick_bonus": c.stick_bonus if first_touch else 0.0,
+            "stick_touch": c.touch_reward_per_s * dt_s if touching else 0.0,
             "parked_bonus": c.parked_bonus if parked else 0.0,
         }
         events: dict[str, bool | int | float] = {
