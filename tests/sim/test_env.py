@@ -181,7 +181,7 @@ def test_every_task_is_registered_and_import_sim_stays_light():
 
     assert set(TASKS) == {"pointing", "tracking", "remote_driving", "choice_reaction", "device"}
     assert [env_id(name) for name in sorted(TASKS)] == [
-        "sim/ChoiceReaction-v0", "sim/Pointing-v0", "sim/RemoteDriving-v0", "sim/Tracking-v0",
+        "sim/ChoiceReaction-v0", "sim/Device-v0", "sim/Pointing-v0", "sim/RemoteDriving-v0", "sim/Tracking-v0",
     ]  # fmt: skip
     assert all(TASKS[name].env_id in gymnasium.registry for name in TASKS)
     code = "import sys, sim; print('mujoco' in sys.modules)"
