@@ -63,12 +63,27 @@ def _evaluate(args: argparse.Namespace) -> None:
 
     out = Path(args.out)
     task_params: dict[str, object] = {}
+    variant = args.task_variant
     if args.device is not None:
         if not Path(args.device).is_file():
             raise FileNotFoundError(f"no device file {args.device}")
-        task_params = {"device_path": str(Path(args.device).resolve()), "device_position_m": args.device_position,
-                       "device_euler_deg": args.device_euler, "target_sites": args.target_sites or ()}  # fmt: skip
-    variant = args.task_variant or ("device" if args.device is not None else None)
+        import dataclasses
+
+        from sim.tasks import task_entry
+        from sim.user import load_user
+
+        # Pointing takes the device's target sites as its targets; the device task operates its elements.
+        fields = {f.name for f in dataclasses.fields(task_entry(load_user(args.user).config.task).config_class)}
+        task_params = {"device_path": str(Path(args.device).resolve())}
+        # Unset: where the user was trained with it (or the task's default).
+        if args.device_position is not None:
+            task_params["device_position_m"] = args.device_position
+        if args.device_euler is not None:
+            task_params["device_euler_deg"] = args.device_euler
+        if "target_sites" in fields:
+            task_params["target_sites"] = args.target_sites or ()
+        if "variant" in fields:
+            variant = variant or "device"
     summary = evaluate(args.user, out, episodes=args.episodes, rate_hz=args.rate_hz, variant=variant,
                        seed=args.seed, task_params=task_params)  # fmt: skip
     if "warnings" in summary:
@@ -210,12 +225,16 @@ def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = 
     evaluate.add_argument("--task-variant", choices=["random", "iso", "device"],
                           help="task variant (default: as trained; 'device' with --device)")  # fmt: skip
     evaluate.add_argument(
-        "--device", metavar="FILE", help="a device (MJCF .xml or .zip) whose target* sites are the targets"
+        "--device",
+        metavar="FILE",
+        help="a device (MJCF .xml or .zip): pointing's targets are its target* sites, the device task operates it",
     )
-    evaluate.add_argument("--device-position", type=_three_numbers, default=(0.55, -0.1, 0.0), metavar="X,Y,Z",
-                          help="device origin from the right shoulder: forward,left,up in m")  # fmt: skip
-    evaluate.add_argument("--device-euler", type=_three_numbers, default=(0.0, 0.0, 0.0), metavar="RX,RY,RZ",
-                          help="device orientation, MJCF euler angles in degrees (default 0,0,0)")  # fmt: skip
+    evaluate.add_argument("--device-position", type=_three_numbers, default=None, metavar="X,Y,Z",
+                          help="device origin from the right shoulder: forward,left,up in m (default: as the user "
+                               "was trained, else the task's, pointing's 0.55,-0.1,0)")  # fmt: skip
+    evaluate.add_argument("--device-euler", type=_three_numbers, default=None, metavar="RX,RY,RZ",
+                          help="device orientation, MJCF euler angles in degrees (default: as trained, else "
+                               "0,0,0)")  # fmt: skip
     evaluate.add_argument("--target-sites", type=lambda text: tuple(text.split(",")), metavar="A,B,...",
                           help="the device's sites that are targets (default: every site named target*)")  # fmt: skip
     evaluate.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")

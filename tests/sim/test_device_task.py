@@ -1,6 +1,7 @@
 """Interactive elements of an uploaded device: found by name, refused when malformed, pressed and read in the
 device task, and operated by a shipped user."""
 
+import json
 import math
 
 import mujoco
@@ -192,3 +193,36 @@ init_from = "choice_reaction"
     addresses = [scene.joint(f"device/device/button_{i}").qposadr[0] for i in range(4)]
     assert trajectories["qpos"].shape[1] == scene.nq
     assert trajectories["qpos"][:, addresses].max() >= 0.005  # a button pushed in by at least half its travel
+
+
+def test_simuser_evaluate_runs_a_device_user_on_another_device_placed_as_trained(tmp_path, capsys):
+    from sim.cli import main
+
+    row = [(0.18, 0.0), (0.06, 0.0), (-0.06, 0.0), (-0.18, 0.0)]
+    first = write(tmp_path, "row.xml", device_models.button_panel(row, radius_m=0.03))
+    config = write(tmp_path, "config.toml", f"""
+task = "device"
+[task_params]
+goal = "choice_reaction"
+device_path = "{first}"
+device_position_m = {list(PANEL_POSITION_M)}
+trials_per_episode = 2
+[perception]
+tactile = true
+target = true
+target_relative_to = "fingertip"
+[training]
+total_steps = 0
+init_from = "choice_reaction"
+""")  # fmt: skip
+    from sim.config import load_config
+
+    train(load_config(config), tmp_path / "run")
+    other = write(tmp_path, "grid.xml", device_models.button_panel())
+    out = tmp_path / "eval"
+    assert main(["evaluate", str(tmp_path / "run"), "--episodes", "1", "--device", str(other), "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    # No pointing variant or target sites: the device task operates the other panel, where it was trained.
+    assert summary["task_params"]["device_path"] == "grid.xml" and summary["trials"] == 2
+    assert summary["task_params"]["device_position_m"] == list(PANEL_POSITION_M)
+    assert "variant" not in summary
