@@ -32,6 +32,29 @@ def device_env(tmp_path, mjcf: str, **params) -> SimUserEnv:
     return env
 
 
+def untrained_device_user(tmp_path, device, trials_per_episode):
+    """A run of the device task's choice reaction on ``device``, trained 0 steps from the shipped choice-reaction
+    user (its policy unchanged)."""
+    from sim.config import load_config
+
+    config = write(tmp_path, "config.toml", f"""
+task = "device"
+[task_params]
+goal = "choice_reaction"
+device_path = "{device}"
+device_position_m = {list(PANEL_POSITION_M)}
+trials_per_episode = {trials_per_episode}
+[perception]
+tactile = true
+target = true
+target_relative_to = "fingertip"
+[training]
+total_steps = 0
+init_from = "choice_reaction"
+""")  # fmt: skip
+    train(load_config(config), tmp_path / "run")
+
+
 def test_the_summary_lists_the_elements_by_kind_with_their_joints_and_ranges():
     summary = validate_device("panel.xml", device_models.button_panel().encode())
     assert [(e.name, e.kind) for e in summary.elements] == [
@@ -163,24 +186,7 @@ def test_the_shipped_choice_reaction_user_presses_a_panel_laid_out_like_its_own(
     the shipped user started on it unchanged; its presses are real contacts past the travel threshold."""
     row = [(0.18, 0.0), (0.06, 0.0), (-0.06, 0.0), (-0.18, 0.0)]
     device = write(tmp_path, "row.xml", device_models.button_panel(row, radius_m=0.03))
-    config = write(tmp_path, "config.toml", f"""
-task = "device"
-[task_params]
-goal = "choice_reaction"
-device_path = "{device}"
-device_position_m = {list(PANEL_POSITION_M)}
-trials_per_episode = 10
-[perception]
-tactile = true
-target = true
-target_relative_to = "fingertip"
-[training]
-total_steps = 0
-init_from = "choice_reaction"
-""")  # fmt: skip
-    from sim.config import load_config
-
-    train(load_config(config), tmp_path / "run")
+    untrained_device_user(tmp_path, device, 10)
     summary = evaluate(tmp_path / "run", tmp_path / "eval", episodes=3, seed=424242)
     assert summary["trials"] == 30 and summary["goal"] == "choice_reaction"
     assert summary["success_rate"] >= 0.8, summary["headline"]
@@ -200,24 +206,7 @@ def test_simuser_evaluate_runs_a_device_user_on_another_device_placed_as_trained
 
     row = [(0.18, 0.0), (0.06, 0.0), (-0.06, 0.0), (-0.18, 0.0)]
     first = write(tmp_path, "row.xml", device_models.button_panel(row, radius_m=0.03))
-    config = write(tmp_path, "config.toml", f"""
-task = "device"
-[task_params]
-goal = "choice_reaction"
-device_path = "{first}"
-device_position_m = {list(PANEL_POSITION_M)}
-trials_per_episode = 2
-[perception]
-tactile = true
-target = true
-target_relative_to = "fingertip"
-[training]
-total_steps = 0
-init_from = "choice_reaction"
-""")  # fmt: skip
-    from sim.config import load_config
-
-    train(load_config(config), tmp_path / "run")
+    untrained_device_user(tmp_path, first, 2)
     other = write(tmp_path, "grid.xml", device_models.button_panel())
     out = tmp_path / "eval"
     assert main(["evaluate", str(tmp_path / "run"), "--episodes", "1", "--device", str(other), "--out", str(out)]) == 0

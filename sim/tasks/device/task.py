@@ -439,9 +439,12 @@ class DeviceTask:
         self._within_s = 0.0
         self._observe_target(state)
 
-    def _observe_target(self, state: SimState) -> None:
+    def _observe_target(self, state: SimState, value_error: np.ndarray | None = None) -> None:
+        """What the user perceives of the element to operate now; ``value_error``: already computed this step."""
         self._target_position = self.element_point(self.target_element, state)
-        self._value_error = self.value_error(state) if self.target_details_size else np.zeros(0)
+        if value_error is None:
+            value_error = self.value_error(state) if self.target_details_size else np.zeros(0)
+        self._value_error = value_error
 
     @property
     def sequence_index(self) -> int:
@@ -466,11 +469,13 @@ class DeviceTask:
         reward = shaped_reward(distance, c.distance_scale)
         pressed_name = self.buttons[pressed].element.name if pressed >= 0 else ""
         error = 0.0
+        value_error = None
         if c.goal in ("press_sequence", "choice_reaction"):
             hit = pressed >= 0 and pressed_name == target.element.name
             wrong = pressed >= 0 and not hit
         else:
-            error = float(np.linalg.norm(self.value_error(state)))
+            value_error = self.value_error(state)
+            error = float(np.linalg.norm(value_error))
             within = error <= c.value_tolerance
             self._within_s = self._within_s + dt_s if within else 0.0
             hit = within and self._within_s >= c.hold_time_s - 1e-9
@@ -499,7 +504,7 @@ class DeviceTask:
                 self._next_trial(model, state, rng)
                 events["new_target"] = True
         if not events["new_target"]:
-            self._observe_target(state)
+            self._observe_target(state, value_error)
         return TaskStep(reward_terms={"device": reward}, events=events, terminated=terminated)
 
     # -- stateful information -----------------------------------------------------------------

@@ -93,6 +93,15 @@ export function sameNumber(a, b) {
   return Math.abs(a - b) <= 1e-12 * Math.max(1, Math.abs(a), Math.abs(b));
 }
 
+/** Sign in with the flow's token on the sign-in page; done once the jobs list shows. */
+export async function signIn(page) {
+  await page.goto(BASE_URL);
+  await page.getByLabel('API token').fill(TOKEN);
+  await page.keyboard.press('Enter');
+  await page.getByRole('heading', { name: 'Jobs', level: 1 }).waitFor();
+  log('step: signed in');
+}
+
 /** The job `jobId` once it has succeeded (by the API), within `timeoutMs`; fails when it ends otherwise. */
 export async function waitForJob(jobId, timeoutMs) {
   const deadline = Date.now() + timeoutMs;

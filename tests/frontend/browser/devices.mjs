@@ -5,7 +5,7 @@
 //
 // Usage: node devices.mjs  with SIMUSER_URL, SIMUSER_TOKEN and SCREENSHOT_DIR set; "flow: passed" at the end.
 
-import { apiGet, apiPost, check, log, runFlow, screenshot, waitForJob, BASE_URL, TOKEN } from './common.mjs';
+import { apiGet, apiPost, check, log, runFlow, screenshot, signIn, waitForJob } from './common.mjs';
 
 const TRAINING_TIMEOUT_MS = Number(process.env.TRAINING_TIMEOUT_S ?? 420) * 1000;
 /** One rollout of the default PPO settings (16 environments × 128 steps). */
@@ -30,14 +30,6 @@ const PANEL_XML = `<mujoco model="four buttons">
   </worldbody>
 </mujoco>
 `;
-
-async function signIn(page) {
-  await page.goto(BASE_URL);
-  await page.getByLabel('API token').fill(TOKEN);
-  await page.keyboard.press('Enter');
-  await page.getByRole('heading', { name: 'Jobs', level: 1 }).waitFor();
-  log('step: signed in');
-}
 
 async function uploadPanel(page) {
   const upload = new FormData();

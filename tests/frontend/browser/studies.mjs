@@ -8,10 +8,8 @@
 // study's run. Prints one line "step: ..." per step and finally "flow: passed"; exits 1 on the first failed step.
 
 import {
-  BASE_URL,
   DEVICE_XML,
   RATE_HZ,
-  TOKEN,
   apiGet,
   apiPost,
   check,
@@ -20,6 +18,7 @@ import {
   runFlow,
   sameNumber,
   screenshot,
+  signIn,
   waitForJob,
 } from './common.mjs';
 
@@ -34,14 +33,6 @@ const FORWARD_VALUES = [0.45, 0.55];
 const OUT_OF_REACH_UP_M = 1.2;
 const DIFFERENCE_MS = 50;
 const ENDED = ['succeeded', 'failed', 'cancelled'];
-
-async function signIn(page) {
-  await page.goto(BASE_URL);
-  await page.getByLabel('API token').fill(TOKEN);
-  await page.keyboard.press('Enter');
-  await page.getByRole('heading', { name: 'Jobs', level: 1 }).waitFor();
-  log('step: signed in');
-}
 
 /** The device and a pilot evaluation (3 episodes: the power estimate's SD needs them), through the API. */
 async function prepare() {
