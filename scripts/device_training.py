@@ -6,7 +6,7 @@ follows its progress, then evaluates the trained user over HTTP on several seeds
 sample and per evaluation, and a last one with the training's wall time and the evaluations' mean and range.
 
     .venv/bin/python scripts/device_training.py --device panel --steps 1000000
-    .venv/bin/python scripts/device_training.py --device keypad --steps 1500000
+    .venv/bin/python scripts/device_training.py --device keypad --steps 2500000 --log-std-ceiling -1.4 -2.5
 """
 
 from __future__ import annotations
@@ -66,6 +66,8 @@ def main() -> int:
     parser.add_argument("--steps", type=int, default=1_000_000, help="training steps (default 1,000,000)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 2000, 3000])
     parser.add_argument("--core", type=int, default=None, help="pin the worker to this core (default: the last)")
+    parser.add_argument("--log-std-ceiling", type=float, nargs=2, metavar=("START", "FINAL"), default=None,
+                        help="narrow the policy's exploration over the training (ppo.log_std_ceiling)")  # fmt: skip
     parser.add_argument("--keep", type=Path, default=None,
                         help="keep the platform's data (database, the trained run) in this new folder")  # fmt: skip
     args = parser.parse_args()
@@ -97,6 +99,8 @@ def main() -> int:
                     },
                     "device": {"id": device["id"], "position_m": POSITION_M},
                 }
+                if args.log_std_ceiling is not None:
+                    request["task"]["ppo"] = {"log_std_ceiling": args.log_std_ceiling}
                 submitted = client.post("/api/v1/jobs", json=request)
                 if submitted.status_code != 202:
                     raise RuntimeError(f"training refused: {submitted.status_code} {submitted.text}")
