@@ -84,7 +84,7 @@ class SimUserEnv(gym.Env):
         action_rate_hz: policy rate (uitb trains at 20 Hz, its config's rate; evaluations default to the rate a
             user was trained at).
         body: arm build options.
-        eye: eye camera placement.
+        eye: eye camera placement; default: the paper's, with the size and field of view ``vision`` asks for.
         initial_qpos_noise_rad: uniform noise on the five joint angles at reset.
         initial_activation_max: activations start uniform in [0, this].
     """
@@ -105,7 +105,7 @@ class SimUserEnv(gym.Env):
         control: ControlConfig = ControlConfig(),
         action_rate_hz: float = 20.0,
         body: BodyConfig = BodyConfig(),
-        eye: EyeConfig = EyeConfig(),
+        eye: EyeConfig | None = None,
         initial_qpos_noise_rad: float = 0.05,
         initial_activation_max: float = 0.05,
     ):
@@ -119,6 +119,13 @@ class SimUserEnv(gym.Env):
         self.initial_qpos_noise_rad = initial_qpos_noise_rad
         self.initial_activation_max = initial_activation_max
 
+        vision_config = entry.default_vision if vision is True else (vision or None)
+        if eye is None:
+            # The eye camera is what the vision config asks for (the paper's by default).
+            eye = EyeConfig()
+            if vision_config is not None:
+                eye = dataclasses.replace(eye, width_px=vision_config.width_px, height_px=vision_config.height_px,
+                                          fovy_deg=vision_config.fovy_deg)  # fmt: skip
         self.model = compile_cached(_scene, task, self.task_config, body, eye)
         timestep = self.model.opt.timestep
         self.substeps = round(1.0 / (action_rate_hz * timestep))
@@ -140,10 +147,11 @@ class SimUserEnv(gym.Env):
         if proprioception:
             config = proprioception if isinstance(proprioception, ProprioceptionConfig) else ProprioceptionConfig()
             self.perceptions.append(Proprioception(self.model, body_landmarks, config, BODY_PREFIX))
-        vision_config = entry.default_vision if vision is True else (vision or None)
         if vision_config is not None:
             if (vision_config.width_px, vision_config.height_px) != (eye.width_px, eye.height_px):
                 raise ValueError("vision and eye image sizes differ; set both to the same width_px and height_px")
+            if vision_config.fovy_deg != eye.fovy_deg:
+                raise ValueError("vision and eye fields of view differ; set both to the same fovy_deg")
             self.perceptions.append(Vision(self.model, vision_config, self.control_period_s))
         if with_tactile:
             self.perceptions.append(Tactile(self.model, BODY_PREFIX))

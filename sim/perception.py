@@ -97,6 +97,9 @@ class VisionConfig:
     """Any subset of ``r``, ``g``, ``b``, ``depth``, in that order in the observation."""
     width_px: int = bounded(120, at_least=1, at_most=1024)
     height_px: int = bounded(80, at_least=1, at_most=1024)
+    fovy_deg: float = bounded(80.0, above=0, at_most=170)
+    """The eye's vertical field of view. The paper's 80° at 120 x 80 pixels is about 1.15 cm a pixel at 55 cm,
+    so a 1 cm key is a pixel or two; a narrower field with more pixels sees finer, and less of the scene."""
     history_s: float | None = bounded(None, above=0, at_most=5)
     """Also stack the frame from this long ago (e.g. 0.1 s), for perceiving motion."""
     depth_range_m: float = bounded(2.0, above=0, at_most=100)

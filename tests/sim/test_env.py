@@ -9,6 +9,8 @@ from sim.body import MUSCLES
 from sim.control import ControlConfig
 from sim.env import SimUserEnv
 from sim.perception import VisionConfig
+from sim.scene import EyeConfig
+from sim.tasks.pointing.task import PointingConfig
 
 
 def rollout(env, seed, steps=60):
@@ -138,6 +140,31 @@ def test_eye_sees_the_target_and_its_depth():
     moved = env._observe()["vision"]
     assert moved[3, 40, 60] == pytest.approx(1.0)
     assert np.abs(moved - image).max() > 1.0
+
+
+def test_a_narrower_eye_with_more_pixels_sees_a_small_target_larger():
+    """The same 1 cm target at the centre of view covers many more pixels of a 240 x 160 eye at 40° than of the
+    paper's 120 x 80 at 80° (about four times finer each way: twice the pixels, half the angle)."""
+
+    def target_pixels(vision: VisionConfig) -> int:
+        env = SimUserEnv(task_config=PointingConfig(target_radius_min_m=0.01, target_radius_max_m=0.01), vision=vision)
+        env.reset(seed=0)
+        env.physics.state.mocap_pos[env.task._mocap_id] = env.task.focus_point
+        env.physics.forward()
+        image = env._observe()["vision"]
+        assert image.shape == (1, vision.height_px, vision.width_px)
+        assert env.model.cam_fovy[env.model.camera("eye").id] == vision.fovy_deg
+        # The target is nearer than anything behind it at the image centre: count the pixels as near as it.
+        centre = image[0, vision.height_px // 2, vision.width_px // 2]
+        env.close()
+        return int(np.sum(np.abs(image[0] - centre) < 0.01))
+
+    paper = target_pixels(VisionConfig())
+    fine = target_pixels(VisionConfig(width_px=240, height_px=160, fovy_deg=40.0))
+    assert 1 <= paper <= 6
+    assert fine >= 6 * paper  # 16 times the area in theory; edge pixels and the few-sided sphere take some
+    with pytest.raises(ValueError, match="fields of view differ"):
+        SimUserEnv(vision=VisionConfig(fovy_deg=40.0), eye=EyeConfig())
 
 
 def test_vision_history_stacks_the_older_frame():
