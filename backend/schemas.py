@@ -394,3 +394,7 @@ class TrainedUserOut(BaseModel):
     source: Literal["shipped", "training"]
     config: dict[str, Any] = Field(description="The run config the user was trained with.")
     created_at: datetime | None = Field(description="When the training job was submitted; null for a shipped user.")
+    perception: Literal["vision", "privileged"] = Field(
+        description="'vision': the user finds its target through the eye camera alone (its device's look matters); "
+        "'privileged': it reads the target's coordinates."
+    )

@@ -199,15 +199,20 @@ def run_training(config_path: Path, seconds: float) -> None:
     """Training throughput (env steps/s including PPO updates) of ``config_path`` for
     ``seconds`` in each :data:`TRAINING_ARRANGEMENTS`, one after the other in this run; the
     ratio compares each arrangement's total with one training alone."""
+    from sim.config import load_config
+
     cores = len(os.sched_getaffinity(0))
     alone = None
+    # A student's config distils from its teacher (steps/s with the eye rendering and the student's updates).
+    distillation = load_config(config_path).distillation
+    command = ["train"] if distillation is None else ["distill", distillation.teacher]
     with tempfile.TemporaryDirectory(prefix="simuser-bench-") as scratch:
         for index, arrangement in enumerate(TRAINING_ARRANGEMENTS):
             runs = [Path(scratch) / f"{index}-{n}" for n in range(arrangement.trainings)]
             threads = [] if arrangement.threads is None else ["--threads", str(arrangement.threads)]
             processes = [
                 subprocess.Popen(
-                    [sys.executable, "-m", "simuser", "train", str(config_path), "--out", str(run), *threads],
+                    [sys.executable, "-m", "simuser", *command, str(config_path), "--out", str(run), *threads],
                     stdout=subprocess.DEVNULL,
                     stderr=subprocess.PIPE,
                     text=True,
@@ -230,6 +235,7 @@ def run_training(config_path: Path, seconds: float) -> None:
                 "steps/s",
                 arrangement=arrangement.name,
                 config=config_path.name,
+                command=command[0],
                 cores=cores,
                 per_training=[round(rate, 1) for rate, _ in rates],
                 rollouts=[count for _, count in rates],

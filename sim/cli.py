@@ -58,6 +58,29 @@ def _train(args: argparse.Namespace) -> None:
         print(f"trained {result.steps_done:,} steps in {_format_duration(result.wall_time_s)}; policy: {result.policy}")
 
 
+def _distill(args: argparse.Namespace) -> None:
+    from sim.config import load_config
+    from sim.distillation import distill
+    from sim.provenance import write_run_provenance
+
+    config_file, out = Path(args.config), Path(args.out)
+    stop = threading.Event()
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(signum, lambda *_: stop.set())
+    result = distill(
+        load_config(config_file), out, teacher=args.teacher, resume=args.resume, hooks=[_progress_bar], stop=stop,
+        threads=args.threads,
+    )  # fmt: skip
+    write_run_provenance(out, config_file, result.steps_done, result.wall_time_s, result.teacher)
+    print(file=sys.stderr)
+    if result.stopped:
+        print(f"stopped at step {result.steps_done:,}; continue with --resume")
+    else:
+        print(
+            f"distilled {result.steps_done:,} steps in {_format_duration(result.wall_time_s)}; policy: {result.policy}"
+        )
+
+
 def _evaluate(args: argparse.Namespace) -> None:
     from sim.evaluation import evaluate
 
@@ -217,6 +240,16 @@ def main(argv: list[str] | None = None, extra_commands: dict[str, str] | None = 
     train.add_argument("--init-folder", metavar="RUN",
                        help="the run folder that training.init_from = 'run:<config>' names")  # fmt: skip
     train.set_defaults(run=_train)
+
+    distill = commands.add_parser("distill", help="teach a user that sees from one that reads the target (DAgger)")
+    distill.add_argument("teacher", metavar="TEACHER", help="the teaching user: a run folder or a shipped user")
+    distill.add_argument("config", metavar="CONFIG", help="the student's run config (TOML) with a [distillation] table")
+    distill.add_argument("--out", required=True, help="run folder for config, checkpoints, metrics and policy")
+    distill.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    distill.add_argument(
+        "--threads", type=int, default=None, help="CPU threads (default: every core this process may use)"
+    )
+    distill.set_defaults(run=_distill)
 
     evaluate = commands.add_parser("evaluate", help="evaluate a trained user; writes trials, trajectories, summary")
     evaluate.add_argument("user", help="a run folder or the name of a shipped user (e.g. pointing)")

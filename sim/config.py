@@ -195,6 +195,42 @@ class CurriculumPoint:
 
 
 @dataclass(frozen=True)
+class DistillationSettings:
+    """Training a user that sees from one that reads the target (``simuser distill``, :mod:`sim.distillation`).
+
+    DAgger: the student acts, the teacher labels every state the student visits with its own action, and the
+    student's mean action regresses onto the teacher's over the states gathered so far. While the teacher
+    mixing is above zero, each action is the teacher's with that probability, so the first states look like
+    the teacher's own. The student's observation is this config's perception (e.g. the eye camera, no
+    ``target``); ``ppo`` gives its network, ``training`` its steps, seed and checkpoints."""
+
+    teacher: str = ""
+    """The user whose actions label the states, named as ``training.init_from`` names a user; the run's
+    config records it pinned (``<name>@sha256:<hex>``)."""
+    teacher_mixing: tuple[float, ...] = bounded((1.0, 0.0), at_least=0, at_most=1)
+    """``[start, final]``: probability that an action is the teacher's, falling linearly over ``mixing_steps``."""
+    mixing_steps: int = bounded(200_000, at_least=0, at_most=1_000_000_000)
+    rollout_steps: int = bounded(64, at_least=1, at_most=100_000)
+    """Steps per environment gathered between two rounds of updates."""
+    updates_per_rollout: int = bounded(16, at_least=1, at_most=100_000)
+    """Gradient steps after each rollout, each on a batch drawn from the gathered states."""
+    batch_size: int = bounded(64, at_least=1, at_most=100_000)
+    """On one core the eye's CNN learns from 64 states at a time at 0.84 ms a state, from 256 at 1.5 ms (cache)."""
+    buffer_size: int = bounded(100_000, at_least=1, at_most=10_000_000)
+    """States kept (the oldest are dropped); an image state of the paper's eye takes about 20 kB."""
+    learning_rate: float = bounded(3e-4, above=0, at_most=1)
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
+        object.__setattr__(self, "teacher_mixing", tuple(self.teacher_mixing))
+        if len(self.teacher_mixing) != 2:
+            raise ValueError(
+                f"distillation.teacher_mixing takes [start, final] (probabilities), got {list(self.teacher_mixing)}"
+            )
+        parse_start(self.teacher)
+
+
+@dataclass(frozen=True)
 class RunConfig:
     task: str = "pointing"
     task_params: dict[str, Any] = field(default_factory=dict)
@@ -206,6 +242,8 @@ class RunConfig:
     ppo: PPOSettings = PPOSettings()
     training: TrainingSettings = TrainingSettings()
     curriculum: tuple[CurriculumPoint, ...] = ()
+    distillation: DistillationSettings | None = None
+    """A ``[distillation]`` table: this user learns from a teacher's actions (``simuser distill``), not PPO."""
 
     def __post_init__(self) -> None:
         check_bounds(self)
@@ -224,6 +262,10 @@ class RunConfig:
             self.task_config({**self.task_params, **point.task_params})
         if self.ppo.batch_size > self.ppo.n_envs * self.ppo.n_steps:
             raise ConfigError("ppo.batch_size must not exceed ppo.n_envs * ppo.n_steps")
+        if self.distillation is not None and self.training.init_from:
+            raise ConfigError(
+                "a [distillation] student starts fresh and learns from its teacher: drop training.init_from"
+            )
         if self.training.init_partial and not self.training.init_from:
             raise ConfigError("training.init_partial needs training.init_from (the user to start from)")
 
@@ -507,3 +549,16 @@ def restated_keys(path: Path) -> list[str]:
         if without == resolved:
             restated.append(".".join(key_path))
     return restated
+
+
+def perception_record(config: RunConfig) -> dict[str, Any]:
+    """What a user perceives, for its summaries and reports: ``kind`` is ``vision`` for a user that finds its
+    target through the eye alone, ``privileged`` for one that reads the target's coordinates."""
+    perception, vision = config.perception, config.perception.vision
+    return {
+        "kind": "vision" if vision is not None and not perception.target else "privileged",
+        "eye_channels": list(vision.ordered_channels) if vision is not None else [],
+        "eye_px": [vision.width_px, vision.height_px] if vision is not None else None,
+        "target_coordinates": perception.target,
+        "teacher": config.distillation.teacher if config.distillation is not None else None,
+    }

@@ -44,7 +44,7 @@ import numpy as np
 import torch
 
 from sim.body import INDEPENDENT_JOINTS, MUSCLES, joint_name
-from sim.config import ConfigError, to_mapping
+from sim.config import ConfigError, perception_record, to_mapping
 from sim.env import SimUserEnv
 from sim.files import write_atomic
 from sim.monitor import EpisodeMonitor
@@ -346,6 +346,7 @@ def evaluate(
         "episodes": results.episodes,
         "rate_hz": rate_hz,
         "trained_rate_hz": loaded.config.action_rate_hz,
+        "perception": perception_record(loaded.config),
         **({"variant": config.variant} if _has_variants(entry) else {}),
         "seed": seed,
         "task_params": _shown_task_params(config),

@@ -77,6 +77,9 @@ def write_run_provenance(
         ]
         record["config_sha256"] = sha256_file(run_dir / "config.toml")
         record["start_user"] = _start_record(config, start)
+        distillation = load_config(run_dir / "config.toml").distillation
+        if distillation is not None:
+            record["teacher"] = {"teacher": distillation.teacher, "folder": _shown(start) if start else None}
     sessions = [*record.get("sessions", []), {**(current_commit() or {}), "steps": steps, "wall_time_s": wall_time_s}]
     record["sessions"] = sessions
     record["steps"] = steps

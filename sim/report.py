@@ -98,6 +98,18 @@ def policy_rate(summary: dict[str, Any]) -> str:
     return f"policy at {rate:g} Hz ({'its training rate' if rate == trained else f'trained at {trained:g} Hz'})"
 
 
+def perception_text(summary: dict[str, Any]) -> str:
+    """What the evaluated user perceives, in a sentence; "" for a summary written before it was recorded."""
+    perception = summary.get("perception")
+    if not perception:
+        return ""
+    if perception["kind"] == "vision":
+        width, height = perception.get("eye_px") or ("?", "?")
+        taught = f", taught by {perception['teacher']}" if perception.get("teacher") else ""
+        return f"A user that sees: {'+'.join(perception['eye_channels'])} through a {width}x{height} eye{taught}."
+    return "A privileged user: it reads the target's coordinates instead of seeing it."
+
+
 def warning_text(summary: dict[str, Any]) -> str | None:
     """The designer's sentence of the summary's ``warnings`` entry; None when MuJoCo never warned."""
     warnings = summary.get("warnings")
@@ -169,7 +181,7 @@ def _html(summary: dict[str, Any], plot_svgs: list[Path], preview_png: bytes | N
     title = escape(f"Evaluation of {summary.get('user', 'a user')}")
     setup = escape(
         f"{summary.get('episodes', '?')} episodes, {policy_rate(summary)}, "
-        f"variant {summary.get('variant', '?')}, seed {summary.get('seed', '?')}"
+        f"variant {summary.get('variant', '?')}, seed {summary.get('seed', '?')}. {perception_text(summary)}"
     )
     return html_document(
         title,
@@ -236,6 +248,7 @@ def _write_pdf(tmp: Path, summary: dict[str, Any], plot_pngs: list[Path], previe
             [
                 f"{summary.get('episodes', '?')} episodes, {policy_rate(summary)}, "
                 f"variant {summary.get('variant', '?')}, seed {summary.get('seed', '?')}",
+                *textwrap.wrap(perception_text(summary), TEXT_WRAP_CHARS),
                 "",
                 *warning_lines,
                 *(f"{label:<{width}}  {value}" for label, value in figures),

@@ -417,6 +417,29 @@ def _wrap(vec: VecEnv, config: RunConfig) -> VecNormalize:
     )
 
 
+def open_run(config: RunConfig, run_dir: Path, resume: bool) -> tuple[int, Path] | None:
+    """Check that ``run_dir`` may take this run (a new folder, or with ``resume`` one started with this very
+    config) and return the checkpoint to resume from, if any."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    config_path = run_dir / "config.toml"
+    if resume:
+        if not config_path.exists():
+            raise ConfigError(f"{run_dir} holds no run to resume (no config.toml)")
+        if config_path.read_text() != dump_config(config):
+            raise ConfigError(f"the config differs from the one {run_dir} was started with; resume with that one")
+        return latest_checkpoint(run_dir)
+    if config_path.exists():
+        raise ConfigError(f"{run_dir} already holds a run; pass --resume to continue it or choose another --out")
+    return None
+
+
+def record_run(config: RunConfig, run_dir: Path, **details: Any) -> None:
+    """Write the resolved ``config.toml`` and ``run.json`` (seed, library versions, start time, ``details``)."""
+    (run_dir / "config.toml").write_text(dump_config(config))
+    run_info = {"seed": config.training.seed, "versions": library_versions(), "started": time.time(), **details}
+    (run_dir / "run.json").write_text(json.dumps(run_info, indent=2) + "\n")
+
+
 @dataclass(frozen=True)
 class TrainResult:
     steps_done: int
@@ -449,22 +472,10 @@ def train(
         raise ConfigError(f"threads must be at least 1, got {threads}")
     if config.training.tensorboard and importlib.util.find_spec("tensorboard") is None:
         raise ConfigError("training.tensorboard = true needs the tensorboard package: pip install tensorboard")
-    run_dir.mkdir(parents=True, exist_ok=True)
-    config_path = run_dir / "config.toml"
-    resolved = dump_config(config)
-    checkpoint = latest_checkpoint(run_dir) if resume else None
-    if resume:
-        if not config_path.exists():
-            raise ConfigError(f"{run_dir} holds no run to resume (no config.toml)")
-        if config_path.read_text() != resolved:
-            raise ConfigError(f"the config differs from the one {run_dir} was started with; resume with that one")
-    elif config_path.exists():
-        raise ConfigError(f"{run_dir} already holds a run; pass --resume to continue it or choose another --out")
+    checkpoint = open_run(config, run_dir, resume)
     if config.training.init_from and checkpoint is None:
         init_folder = resolve_start_user(config.training.init_from, init_folder)
-    config_path.write_text(resolved)
-    run_info = {"seed": config.training.seed, "versions": library_versions(), "started": time.time()}
-    (run_dir / "run.json").write_text(json.dumps(run_info, indent=2) + "\n")
+    record_run(config, run_dir)
 
     threads = threads or max(1, len(os.sched_getaffinity(0)))
     torch.set_num_threads(threads)

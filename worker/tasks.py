@@ -29,6 +29,7 @@ from core.models import Device, Job, JobKind, JobStatus
 from core.queue import RUN_JOB, JobQueue
 from core.storage import PREVIEW_SUFFIX, ArtifactStore
 from sim.config import ConfigError, RunConfig, from_mapping
+from sim.distillation import distill
 from sim.evaluation import evaluate
 from sim.monitor import EvaluationStopped
 from sim.studies.run import ConditionResults, compare_conditions
@@ -232,6 +233,13 @@ def _train(
     )
     resumed_from = checkpoint[0] if checkpoint is not None else None
     beat.record(steps_done=resumed_from or 0, total_steps=config.training.total_steps, resumed_from_step=resumed_from)
+    if config.distillation is not None:
+        # A user that sees, taught by the user the job names (a shipped one or one of the owner's).
+        teacher = _user_folder(config.distillation.teacher, claim.owner_id, sessions, artifacts_dir)
+        taught = distill(config, files.run_dir, resume=checkpoint is not None, hooks=[beat.record_training],
+                         stop=beat.stop, teacher_folder=teacher)  # fmt: skip
+        beat.record(steps_done=taught.steps_done)
+        return taught.stopped
     result = train(
         config,
         files.run_dir,

@@ -148,19 +148,20 @@ def check_train_config(task: dict[str, Any], *, timeout_s: float) -> dict[str, A
     )
 
 
-def check_start(session: Session, owner_id: int, init_from: object) -> None:
-    """A training's ``training.init_from`` must name a shipped user (``shipped:<name>``) or one of the owner's
-    succeeded training jobs (its id), never a folder; the worker finds the folder."""
+def check_start(session: Session, owner_id: int, init_from: object, field: str = "training.init_from") -> None:
+    """A training's ``training.init_from`` (or a distillation's teacher, ``field``) must name a shipped user
+    (``shipped:<name>``) or one of the owner's succeeded training jobs (its id), never a folder; the worker
+    finds the folder."""
     if init_from in (None, ""):
         return
     if isinstance(init_from, str) and init_from.startswith(trained_users.SHIPPED_PREFIX):
-        _shipped_user_config(init_from, field="training.init_from")
+        _shipped_user_config(init_from, field=field)
         return
     try:
         job_id = str(UUID(str(init_from)))
     except ValueError:
         raise JobRejected(
-            "training.init_from: name a shipped user as 'shipped:<name>' or one of your succeeded training jobs by "
+            f"{field}: name a shipped user as 'shipped:<name>' or one of your succeeded training jobs by "
             "its id, never a folder"
         ) from None
     _succeeded_training(session, owner_id, job_id)
@@ -185,6 +186,14 @@ def submit_train_job(
         raise JobRejected("; ".join(problems[:3]))
     training = task.get("training")
     check_start(session, owner_id, training.get("init_from") if isinstance(training, dict) else None)
+    distillation = task.get("distillation")
+    if isinstance(distillation, dict):
+        if not distillation.get("teacher"):
+            raise JobRejected(
+                "distillation.teacher: name the user to learn from, a shipped user as 'shipped:<name>' or one of "
+                "your succeeded training jobs by its id"
+            )
+        check_start(session, owner_id, distillation["teacher"], field="distillation.teacher")
     device_id = None
     if device is not None:
         assert catalog is not None, "a training on a device needs the task catalog"

@@ -39,6 +39,13 @@ class TrainedUser:
     config: dict[str, Any]
     created_at: datetime | None
 
+    @property
+    def perception(self) -> Literal["vision", "privileged"]:
+        """``vision``: it finds its target through the eye alone; ``privileged``: it reads the target's coordinates
+        (as ``sim.config.perception_record`` tells them apart, from the config as stored)."""
+        perception = self.config.get("perception") or {}
+        return "vision" if perception.get("vision") is not None and perception.get("target") is False else "privileged"
+
 
 def shipped_users_dir() -> Path:
     """``sim/users`` of the installed ``sim`` package (found by its import spec, so ``sim`` is not imported)."""

@@ -45,6 +45,12 @@ def test_trained_users_start_with_the_shipped_ones(server: Server, bob: str) -> 
     assert (pointing["name"], pointing["source"], pointing["created_at"]) == ("pointing", "shipped", None)
     assert pointing["config"]["task"] == "pointing"
     assert pointing["config"]["training"]["total_steps"] > 0
+    # Each says whether it sees or reads the target's coordinates, as its config has it.
+    for user in users:
+        perception = user["config"]["perception"]
+        seeing = perception.get("vision") is not None and not perception["target"]
+        assert user["perception"] == ("vision" if seeing else "privileged"), user["id"]
+    assert pointing["perception"] == "privileged"
 
 
 def test_the_shipped_users_are_found_without_importing_sim() -> None:
@@ -56,9 +62,14 @@ def test_only_folders_with_a_config_are_shipped_users(tmp_path: Path) -> None:
     (tmp_path / "reaching" / "config.toml").write_text('task = "pointing"\n[training]\ntotal_steps = 5\n')
     (tmp_path / "half-copied").mkdir()
     (tmp_path / "notes.txt").write_text("not a user")
+    (tmp_path / "seeing").mkdir()
+    (tmp_path / "seeing" / "config.toml").write_text('task = "pointing"\n[perception]\ntarget = false\n'
+                                                      '[perception.vision]\nchannels = ["depth"]\n')  # fmt: skip
     users = shipped_users(tmp_path)
-    assert [(user.id, user.config) for user in users] == [
-        ("shipped:reaching", {"task": "pointing", "training": {"total_steps": 5}})
+    assert (users[0].id, users[0].config) == ("shipped:reaching", {"task": "pointing", "training": {"total_steps": 5}})
+    assert [(user.id, user.perception) for user in users] == [
+        ("shipped:reaching", "privileged"),
+        ("shipped:seeing", "vision"),
     ]
     assert shipped_users(tmp_path / "missing") == []
 

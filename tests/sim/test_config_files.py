@@ -152,7 +152,9 @@ def test_no_config_restates_what_its_parent_or_the_defaults_say(path):
 def test_configs_hold_a_few_canonical_configs_per_task():
     names = {path.stem for path in CONFIGS.glob("*.toml")}
     assert {"pointing", "tracking", "choice_reaction", "remote_driving"} <= names
-    assert len(names) <= 16
+    # Each task's user that sees has its distillation config beside them.
+    assert {f"{task}_vision" for task in ("pointing", "tracking", "choice_reaction", "remote_driving")} <= names
+    assert len(names) <= 20
 
 
 @pytest.mark.parametrize("path", sorted(EXPERIMENTS.glob("*/*.toml")), ids=lambda path: path.stem)
@@ -168,18 +170,26 @@ def test_experiments_are_records_with_pinned_starts_and_parents(path):
 
 @pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.toml")), ids=lambda path: path.stem)
 def test_canonical_configs_pin_their_starts_too(path):
-    init_from = load_config(path).training.init_from
-    assert not init_from or parse_start(init_from).pinned, f"{path.name}: init_from = {init_from!r} may move"
+    for start in _starts(path):
+        assert parse_start(start).pinned, f"{path.name}: {start!r} may move"
+
+
+def _starts(path):
+    """The users a config starts from or learns from (its teacher)."""
+    config = load_config(path)
+    starts = [config.training.init_from, config.distillation.teacher if config.distillation else ""]
+    return [start for start in starts if start]
 
 
 def _git_pins():
     pins = set()
     for path in RUN_CONFIGS:
-        reference = parse_start(load_config(path).training.init_from)
-        if reference.commit:
-            pins.add((reference.commit, reference.source))
-        if reference.of_run:
-            assert (REPOSITORY / reference.source).is_file(), f"{path.name}: no config {reference.source}"
+        for start in _starts(path):
+            reference = parse_start(start)
+            if reference.commit:
+                pins.add((reference.commit, reference.source))
+            if reference.of_run:
+                assert (REPOSITORY / reference.source).is_file(), f"{path.name}: no config {reference.source}"
     return sorted(pins)
 
 

@@ -27,7 +27,8 @@ export { plainText };
 export function userOption(user, tasks) {
   const label = user.source === 'shipped' ? `Shipped: ${user.name}` : `Training ${shortId(user.id)} (${(user.config?.training?.total_steps ?? 0).toLocaleString('en')} steps)`;
   const title = findTask(tasks, taskOf(user))?.title ?? taskOf(user);
-  return h('option', { value: user.id }, taskOf(user) === DEFAULT_TASK ? label : `${label} — ${title} task`);
+  const named = taskOf(user) === DEFAULT_TASK ? label : `${label} — ${title} task`;
+  return h('option', { value: user.id }, `${named} · ${user.perception === 'vision' ? 'sees its target' : 'reads the target’s coordinates'}`);
 }
 
 /** Three number inputs (x, y, z) in one fieldset, with one error slot for the group. */

@@ -102,6 +102,11 @@ function buildForm({ users, devices, tasks, limits, query }) {
   const evaluatedTask = () => findTask(tasks, taskOf(chosenUser())) ?? pointingTask;
   const preselected = query.get('user');
   if (preselected && users.some((user) => user.id === preselected)) userSelect.value = preselected;
+  else if (query.get('device')) {
+    // On a device, its look matters: a shipped user that sees, where one exists for a task that takes devices.
+    const seeing = users.find((user) => user.source === 'shipped' && user.perception === 'vision' && findTask(tasks, taskOf(user))?.takes_devices);
+    if (seeing) userSelect.value = seeing.id;
+  }
 
   // Device and its placement: evaluated on, or (a device with elements) trained on.
   const deviceSelect = h('select', { name: 'device' });

@@ -1,0 +1,375 @@
+"""Distillation: a user that sees, taught by a user that reads the target (DAgger).
+
+``distill(config, teacher, run_dir)`` trains the student that ``config`` describes (its perception, e.g. the eye
+camera without ``target``; its network from ``ppo``) to act as the ``teacher`` acts. The environments observe what
+both need; the student is shown its part, the teacher its own (:class:`PrivilegedView`). Every step, each
+environment takes the teacher's action with the probability of the teacher mixing (falling over
+``distillation.mixing_steps``) and else the student's; either way the teacher's action for that state is kept,
+with the student's observation, in a buffer of the latest states. After each rollout the student's mean action
+regresses onto the teacher's (mean squared error) on batches from that buffer.
+
+The run folder is an ordinary user's, so evaluation, reports and the platform load it as they load a trained
+one: ``config.toml`` (the teacher pinned by its policy's checksum), ``checkpoints/`` (the student's policy and
+observation statistics, and ``distill_<N>.pt`` with the optimiser and the step), ``metrics.jsonl`` (one line per
+rollout: the loss, the teacher mixing, the success of the episodes the student ran alone) and, at the end,
+``policy.zip`` and ``vecnormalize.pkl``. A resumed run continues from its last checkpoint with an empty buffer.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
+from torch import nn
+
+from sim.config import SHA256_PIN, ConfigError, DistillationSettings, RunConfig, parse_start
+from sim.files import write_atomic
+from sim.start_user import resolve_start_user, sha256_file
+from sim.tasks import task_entry
+from sim.training import (
+    METRICS,
+    Progress,
+    ProgressHook,
+    make_model,
+    make_vec_env,
+    open_run,
+    record_run,
+    save_checkpoint,
+)
+from sim.user import CHECKPOINTS, FINAL_NORMALIZATION, FINAL_POLICY, User, load_user
+
+#: Observations that are images; they are not normalised (they already lie in [-1, 1]) and are kept as float16.
+IMAGE_KEYS = ("vision",)
+
+
+# -- the two views of one environment --------------------------------------------------------
+class PrivilegedView(VecEnvWrapper):
+    """Shows the student its observations; keeps the teacher's of the latest step in :attr:`teacher_obs`."""
+
+    def __init__(self, venv: VecEnv, student_keys: list[str], teacher_keys: list[str]):
+        space = cast(spaces.Dict, venv.observation_space)
+        super().__init__(venv, observation_space=spaces.Dict({key: space[key] for key in student_keys}))
+        self.student_keys, self.teacher_keys = student_keys, teacher_keys
+        self.teacher_obs: dict[str, np.ndarray] = {}
+
+    def _split(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        self.teacher_obs = {key: obs[key] for key in self.teacher_keys}
+        return {key: obs[key] for key in self.student_keys}
+
+    def reset(self) -> VecEnvObs:
+        return self._split(cast(dict, self.venv.reset()))
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        for info in infos:
+            if "terminal_observation" in info:
+                info["terminal_observation"] = {key: info["terminal_observation"][key] for key in self.student_keys}
+        return self._split(cast(dict, obs)), rewards, dones, infos
+
+
+def environment_config(student: RunConfig, teacher: RunConfig) -> RunConfig:
+    """The config of the environments a distillation runs: the student's, observing also what the teacher does."""
+    problems = []
+    if teacher.task != student.task:
+        problems.append(f"the teacher does {teacher.task!r}, the student {student.task!r}")
+    if teacher.action_rate_hz != student.action_rate_hz:
+        problems.append(
+            f"the teacher acts at {teacher.action_rate_hz:g} Hz, the student at {student.action_rate_hz:g} Hz "
+            f"(set action_rate_hz = {teacher.action_rate_hz:g})"
+        )
+    if teacher.control != student.control:
+        problems.append("the teacher's [control] differs from the student's (copy the teacher's)")
+    if problems:
+        raise ConfigError("the student cannot learn from this teacher: " + "; ".join(problems))
+    theirs, ours = teacher.perception, student.perception
+    perception = dataclasses.replace(
+        ours,
+        proprioception=ours.proprioception or theirs.proprioception,
+        tactile=ours.tactile or theirs.tactile,
+        stateful=ours.stateful or theirs.stateful,
+        target=ours.target or theirs.target,
+        target_relative_to=theirs.target_relative_to if theirs.target else ours.target_relative_to,
+    )
+    return dataclasses.replace(student, perception=perception)
+
+
+def _keys(config: RunConfig, available: list[str]) -> list[str]:
+    """Which of the environment's observations a user with ``config``'s perception has, in the env's order."""
+    perception = config.perception
+    wanted = {
+        "proprioception": perception.proprioception,
+        "vision": perception.vision is not None,
+        "tactile": perception.tactile,
+        "target": perception.target,
+        "stateful": perception.stateful,
+    }
+    return [key for key in available if wanted.get(key, False)]
+
+
+# -- the gathered states -----------------------------------------------------------------------
+class StateBuffer:
+    """The latest ``capacity`` student observations (raw, before normalisation) with the teacher's actions."""
+
+    def __init__(self, space: spaces.Dict, action_size: int, capacity: int):
+        self.capacity, self.size, self._next = capacity, 0, 0
+        self.obs = {
+            key: np.zeros((capacity, *(box.shape or ())), dtype=np.float16 if key in IMAGE_KEYS else np.float32)
+            for key, box in space.spaces.items()
+        }
+        self.actions = np.zeros((capacity, action_size), dtype=np.float32)
+
+    def add(self, obs: dict[str, np.ndarray], actions: np.ndarray) -> None:
+        rows = (self._next + np.arange(len(actions))) % self.capacity
+        for key, values in obs.items():
+            self.obs[key][rows] = values
+        self.actions[rows] = actions
+        self._next = int((rows[-1] + 1) % self.capacity)
+        self.size = min(self.size + len(actions), self.capacity)
+
+    def sample(self, count: int, rng: np.random.Generator) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        rows = rng.integers(0, self.size, size=count)
+        return {key: values[rows].astype(np.float32) for key, values in self.obs.items()}, self.actions[rows]
+
+
+# -- the policies' mean actions ------------------------------------------------------------------
+def mean_action(model: PPO, obs: dict[str, np.ndarray], grad: bool = False) -> torch.Tensor:
+    """The policy's mean action (before clipping to the action space) for a batch of normalised observations."""
+    tensors = cast(dict[str, torch.Tensor], model.policy.obs_to_tensor(obs)[0])
+    with torch.set_grad_enabled(grad):
+        distribution = model.policy.get_distribution(tensors).distribution
+        return cast(torch.distributions.Normal, distribution).mean
+
+
+def teacher_action(teacher: User, obs: dict[str, np.ndarray]) -> np.ndarray:
+    normalized = obs if teacher.normalization is None else teacher.normalization.normalize_obs(obs)
+    return np.clip(mean_action(teacher.policy, cast(dict, normalized)).numpy(), -1.0, 1.0)
+
+
+def _mixing(settings: DistillationSettings, step: int) -> float:
+    start, final = settings.teacher_mixing
+    if settings.mixing_steps == 0:
+        return final
+    return start + (final - start) * min(step / settings.mixing_steps, 1.0)
+
+
+# -- the run ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class DistillResult:
+    steps_done: int
+    stopped: bool
+    wall_time_s: float
+    policy: Path | None
+    teacher: Path
+
+
+def pinned_teacher(reference: str, folder: Path) -> str:
+    """``reference`` pinned to the checksum of the policy in ``folder`` (unchanged if it is pinned already)."""
+    if parse_start(reference).pinned:
+        return reference
+    return f"{reference}{SHA256_PIN}{sha256_file(folder / FINAL_POLICY)}"
+
+
+def _teacher_folder(reference: str) -> Path:
+    folder = resolve_start_user(reference)
+    if folder is None or not (folder / FINAL_POLICY).is_file():
+        raise ConfigError(f"no run folder or shipped user {reference!r} with a {FINAL_POLICY} to learn from")
+    return folder
+
+
+def distill(
+    config: RunConfig,
+    run_dir: Path,
+    *,
+    teacher: str | None = None,
+    resume: bool = False,
+    hooks: list[ProgressHook] | None = None,
+    stop: threading.Event | None = None,
+    threads: int | None = None,
+    teacher_folder: Path | None = None,
+) -> DistillResult:
+    """Distil ``config.distillation.teacher`` (or ``teacher``, a user reference) into the student ``config``
+    describes, for ``config.training.total_steps`` environment steps. ``teacher_folder`` is where the teacher
+    lies, for callers that name users by reference (the platform's ``shipped:<name>`` or a job id)."""
+    settings = config.distillation or DistillationSettings()
+    reference = teacher or settings.teacher
+    if not reference:
+        raise ConfigError("name the teacher: simuser distill TEACHER CONFIG, or distillation.teacher in the config")
+    if threads is not None and threads < 1:
+        raise ConfigError(f"threads must be at least 1, got {threads}")
+    teacher_folder = teacher_folder or _teacher_folder(settings.teacher or reference)
+    if teacher and settings.teacher:
+        named = _teacher_folder(teacher)
+        if sha256_file(named / FINAL_POLICY) != sha256_file(teacher_folder / FINAL_POLICY):
+            raise ConfigError(
+                f"the config's distillation.teacher is {settings.teacher!r}, a different user from {teacher!r}"
+            )
+    teacher_user = load_user(teacher_folder)
+    if teacher_user.config.perception.vision is not None:
+        raise ConfigError(f"the teacher {reference!r} sees through the eye itself; distil from a privileged user")
+    settings = dataclasses.replace(settings, teacher=pinned_teacher(settings.teacher or reference, teacher_folder))
+    config = dataclasses.replace(config, distillation=settings)
+    if config.perception.target:
+        raise ConfigError("the student observes the target directly (perception.target = true): nothing to distil")
+
+    checkpoint = open_run(config, run_dir, resume)
+    record_run(config, run_dir, teacher=settings.teacher)
+
+    threads = threads or max(1, len(os.sched_getaffinity(0)))
+    torch.set_num_threads(threads)
+    vec = make_vec_env(environment_config(config, teacher_user.config), threads=threads)
+    available = list(cast(spaces.Dict, vec.observation_space).spaces)
+    student_keys, teacher_keys = _keys(config, available), _keys(teacher_user.config, available)
+    view = PrivilegedView(vec, student_keys, teacher_keys)
+    for key in teacher_keys:
+        theirs = cast(spaces.Dict, teacher_user.policy.observation_space)[key].shape
+        if cast(spaces.Dict, vec.observation_space)[key].shape != theirs:
+            raise ConfigError(
+                f"the teacher's {key!r} observation has shape {theirs}, this task's "
+                f"{cast(spaces.Dict, vec.observation_space)[key].shape}: give the student the teacher's task_params"
+            )
+    vector_keys = [key for key in student_keys if key not in IMAGE_KEYS]
+    if checkpoint is not None:
+        step, path = checkpoint
+        env = VecNormalize.load(str(path.with_name(f"vecnormalize_{step}.pkl")), view)
+        student = PPO.load(path, env=env, device="cpu")
+    else:
+        env = VecNormalize(view, norm_obs=config.training.normalize_observations, norm_reward=False,
+                           norm_obs_keys=vector_keys)  # fmt: skip
+        student = make_model(config, env, run_dir)
+        with torch.no_grad():
+            cast(torch.Tensor, student.policy.log_std).copy_(cast(torch.Tensor, teacher_user.policy.policy.log_std))
+    parameters = [p for name, p in student.policy.named_parameters() if name != "log_std"]
+    optimiser = torch.optim.Adam(parameters, lr=settings.learning_rate)
+    if checkpoint is not None:
+        state = torch.load(path.with_name(f"distill_{step}.pt"), weights_only=True)
+        optimiser.load_state_dict(state["optimiser"])
+        student.num_timesteps = int(state["steps"])
+
+    actions = len(cast(spaces.Box, env.action_space).low)
+    buffer = StateBuffer(cast(spaces.Dict, view.observation_space), actions, settings.buffer_size)
+    rng = np.random.default_rng(config.training.seed + student.num_timesteps)
+    events = task_entry(config.task).trial_events
+    episodes = _StudentEpisodes(env.num_envs, events)
+    stop = stop or threading.Event()
+    last_checkpoint, total = student.num_timesteps, config.training.total_steps
+    started = time.perf_counter()
+    obs = cast(dict, env.reset())
+    stopped = False
+    try:
+        while student.num_timesteps < total and not stopped:
+            rollout_start, rollout_step = time.perf_counter(), student.num_timesteps
+            mixing = _mixing(settings, student.num_timesteps)
+            for _ in range(settings.rollout_steps):
+                labels = teacher_action(teacher_user, view.teacher_obs)
+                own = np.clip(mean_action(student, obs).numpy(), -1.0, 1.0)
+                by_teacher = rng.random(env.num_envs) < mixing
+                buffer.add(cast(dict, env.get_original_obs()), labels)
+                stepped, _, dones, infos = env.step(np.where(by_teacher[:, None], labels, own))
+                obs = cast(dict, stepped)
+                episodes.record(by_teacher, dones, infos)
+                student.num_timesteps += env.num_envs
+                if stop.is_set():
+                    stopped = True
+                    break
+            loss = _update(student, optimiser, buffer, env, settings, rng)
+            now = time.perf_counter()
+            metrics: dict[str, Any] = {
+                "step": student.num_timesteps,
+                "time_s": round(time.time(), 3),
+                "teacher_mixing": round(mixing, 4),
+                "loss": round(loss, 6),
+                **episodes.recent(),
+                "steps_per_s": round((student.num_timesteps - rollout_step) / max(now - rollout_start, 1e-9), 1),
+            }
+            with open(run_dir / METRICS, "a") as log:
+                log.write(json.dumps(metrics) + "\n")
+            rate = metrics["steps_per_s"]
+            eta = max(0, total - student.num_timesteps) / rate if rate > 0 else float("inf")
+            for hook in hooks or []:
+                hook(Progress(student.num_timesteps, total, rate, eta, metrics))
+            if student.num_timesteps - last_checkpoint >= config.training.checkpoint_every_steps:
+                _checkpoint(student, optimiser, run_dir)
+                last_checkpoint = student.num_timesteps
+        policy = None
+        if not stopped:
+            policy = run_dir / FINAL_POLICY
+            write_atomic(policy, lambda tmp: student.save(tmp))
+            write_atomic(run_dir / FINAL_NORMALIZATION, lambda tmp: env.save(str(tmp)))
+    finally:
+        _checkpoint(student, optimiser, run_dir)
+        env.close()
+    return DistillResult(student.num_timesteps, stopped, time.perf_counter() - started, policy, teacher_folder)
+
+
+def _update(
+    student: PPO,
+    optimiser: torch.optim.Optimizer,
+    buffer: StateBuffer,
+    env: VecNormalize,
+    settings: DistillationSettings,
+    rng: np.random.Generator,
+) -> float:
+    """``updates_per_rollout`` gradient steps of the mean squared error to the teacher's actions; the mean loss."""
+    student.policy.set_training_mode(True)
+    losses = []
+    for _ in range(settings.updates_per_rollout):
+        obs, actions = buffer.sample(min(settings.batch_size, buffer.size), rng)
+        predicted = mean_action(student, cast(dict, env.normalize_obs(obs)), grad=True)
+        loss = nn.functional.mse_loss(predicted, torch.as_tensor(actions))
+        optimiser.zero_grad()
+        loss.backward()
+        nn.utils.clip_grad_norm_(student.policy.parameters(), student.max_grad_norm)
+        optimiser.step()
+        losses.append(loss.item())
+    student.policy.set_training_mode(False)
+    return float(np.mean(losses))
+
+
+def _checkpoint(student: PPO, optimiser: torch.optim.Optimizer, run_dir: Path) -> None:
+    save_checkpoint(student, run_dir)
+    state = {"optimiser": optimiser.state_dict(), "steps": student.num_timesteps}
+    path = run_dir / CHECKPOINTS / f"distill_{student.num_timesteps}.pt"
+    write_atomic(path, lambda tmp: torch.save(state, tmp))
+
+
+class _StudentEpisodes:
+    """Success of the finished episodes, of all and of those the student ran without a teacher's action."""
+
+    def __init__(self, n_envs: int, events):
+        self.events = events
+        self._hits, self._trials = np.zeros(n_envs), np.zeros(n_envs)
+        self._helped = np.zeros(n_envs, dtype=bool)
+        self.all: list[float] = []
+        self.alone: list[float] = []
+
+    def record(self, by_teacher: np.ndarray, dones: np.ndarray, infos: list[dict[str, Any]]) -> None:
+        self._helped |= by_teacher
+        for index, (info, done) in enumerate(zip(infos, dones, strict=True)):
+            self._hits[index] += self.events.succeeded(info)
+            self._trials[index] += self.events.ended(info)
+            if done:
+                if self._trials[index]:
+                    rate = self._hits[index] / self._trials[index]
+                    self.all.append(rate)
+                    if not self._helped[index]:
+                        self.alone.append(rate)
+                self._hits[index] = self._trials[index] = 0
+                self._helped[index] = False
+
+    def recent(self, episodes: int = 100) -> dict[str, Any]:
+        def mean(values: list[float]) -> float | None:
+            return round(float(np.mean(values[-episodes:])), 4) if values else None
+
+        return {"success_rate": mean(self.all), "student_success_rate": mean(self.alone), "episodes": len(self.all)}

@@ -1,0 +1,138 @@
+"""Distillation (DAgger) on a tiny budget: the files of a run, resuming it, what it refuses, and that it learns."""
+
+import dataclasses
+import json
+import threading
+
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+
+from sim.config import (
+    ConfigError,
+    DistillationSettings,
+    PerceptionSettings,
+    PPOSettings,
+    RunConfig,
+    TrainingSettings,
+    load_config,
+)
+from sim.distillation import StateBuffer, _update, distill, mean_action
+from sim.perception import VisionConfig
+from sim.start_user import sha256_file
+from sim.user import SHIPPED_USERS, latest_checkpoint, load_user
+
+TEACHER_POLICY = SHIPPED_USERS / "pointing" / "policy.zip"
+
+
+def student_config(total_steps=80, **distillation):
+    """A seeing student of the shipped pointing user (100 Hz): depth, proprioception, stateful information."""
+    return RunConfig(
+        task="pointing",
+        task_params={"targets_per_episode": 1},
+        action_rate_hz=100.0,
+        perception=PerceptionSettings(target=False, vision=VisionConfig()),
+        ppo=PPOSettings(n_envs=2, n_steps=64, batch_size=64, net_arch=(32, 32), vector_features=32, cnn_features=32),
+        training=TrainingSettings(total_steps=total_steps, seed=4, checkpoint_every_steps=40),
+        distillation=DistillationSettings(
+            **{"rollout_steps": 10, "updates_per_rollout": 2, "batch_size": 8, "buffer_size": 50, **distillation}
+        ),
+    )
+
+
+def metrics(run_dir):
+    return [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+
+
+def test_a_distilled_student_is_a_user_with_its_teacher_pinned(tmp_path):
+    result = distill(student_config(mixing_steps=40), tmp_path, teacher="pointing", threads=1)
+    assert result.steps_done == 80 and not result.stopped
+    saved = load_config(tmp_path / "config.toml")
+    assert saved.distillation.teacher == f"pointing@sha256:{sha256_file(TEACHER_POLICY)}"
+    lines = metrics(tmp_path)
+    assert [line["step"] for line in lines] == [20, 40, 60, 80]
+    # The mixing falls from all teacher to none over 40 steps and stays there.
+    assert [line["teacher_mixing"] for line in lines] == [1.0, 0.5, 0.0, 0.0]
+    assert all(line["loss"] > 0 for line in lines)
+    assert {"success_rate", "student_success_rate", "episodes", "steps_per_s"} <= set(lines[0])
+    assert sorted(p.name for p in (tmp_path / "checkpoints").iterdir()) == [
+        "distill_40.pt", "distill_80.pt", "step_40.zip", "step_80.zip", "vecnormalize_40.pkl", "vecnormalize_80.pkl",
+    ]  # fmt: skip
+    # The student loads and acts as any trained user: it sees, and it does not read the target.
+    user = load_user(tmp_path)
+    assert set(user.policy.observation_space.spaces) == {"proprioception", "vision", "stateful"}
+    assert user.normalization.norm_obs_keys == ["proprioception", "stateful"]
+    teacher = load_user("pointing")
+    assert torch.equal(user.policy.policy.log_std, teacher.policy.policy.log_std)
+
+
+def test_a_stopped_distillation_resumes_where_it_stopped(tmp_path):
+    stop = threading.Event()
+    config = student_config(total_steps=120)
+
+    def stop_after_first(progress):
+        stop.set()
+
+    first = distill(config, tmp_path, teacher="pointing", hooks=[stop_after_first], threads=1, stop=stop)
+    # The flag ends the rollout at the step it is seen: the first rollout's steps and one more step.
+    assert first.stopped and first.policy is None and first.steps_done == 22
+    assert latest_checkpoint(tmp_path)[0] == 22
+    state = torch.load(tmp_path / "checkpoints" / "distill_22.pt", weights_only=True)
+    assert state["steps"] == 22 and state["optimiser"]["state"]
+    second = distill(config, tmp_path, teacher="pointing", resume=True, threads=1)
+    assert not second.stopped and second.steps_done >= 120 and (tmp_path / "policy.zip").exists()
+    steps = [line["step"] for line in metrics(tmp_path)]
+    assert steps == sorted(steps) and steps[0] == 20 and steps[-1] == second.steps_done
+    with pytest.raises(ConfigError, match="already holds a run"):
+        distill(config, tmp_path, teacher="pointing", threads=1)
+    with pytest.raises(ConfigError, match="differs from the one"):
+        distill(student_config(total_steps=200), tmp_path, teacher="pointing", resume=True, threads=1)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"perception": PerceptionSettings(target=True, vision=VisionConfig())}, "observes the target directly"),
+        ({"action_rate_hz": 20.0}, r"the teacher acts at 100 Hz, the student at 20 Hz \(set action_rate_hz = 100\)"),
+        ({"task": "tracking", "task_params": {}}, "the teacher does 'pointing', the student 'tracking'"),
+    ],
+)
+def test_a_student_that_cannot_learn_from_the_teacher_is_refused(tmp_path, change, message):
+    with pytest.raises(ConfigError, match=message):
+        distill(dataclasses.replace(student_config(), **change), tmp_path / "run", teacher="pointing", threads=1)
+
+
+def test_the_teacher_is_named_and_must_be_the_configs(tmp_path):
+    with pytest.raises(ConfigError, match="name the teacher"):
+        distill(student_config(), tmp_path / "a", threads=1)
+    pinned = student_config(teacher="tracking")
+    with pytest.raises(ConfigError, match="a different user from 'pointing'"):
+        distill(pinned, tmp_path / "b", teacher="pointing", threads=1)
+    with pytest.raises(ValueError, match=r"teacher_mixing takes \[start, final\]"):
+        DistillationSettings(teacher_mixing=(1.0,))
+
+
+def test_the_student_learns_the_teachers_actions_on_the_gathered_states(tmp_path):
+    """On a fixed buffer of states labelled by a random linear map of the proprioception, the loss falls."""
+    distill(student_config(total_steps=20), tmp_path, teacher="pointing", threads=1)
+    user = load_user(tmp_path)
+    student, normalization = user.policy, user.normalization
+    space = student.observation_space
+    assert isinstance(space, spaces.Dict)
+    rng = np.random.default_rng(0)
+    buffer = StateBuffer(space, 26, capacity=256)
+    obs = {key: rng.uniform(-1, 1, size=(256, *box.shape)).astype(np.float32) for key, box in space.spaces.items()}
+    labels = np.tanh(obs["proprioception"] @ rng.normal(0, 0.3, size=(space["proprioception"].shape[0], 26)))
+    buffer.add(obs, labels.astype(np.float32))
+    assert buffer.size == 256
+
+    def loss() -> float:
+        predicted = mean_action(student, normalization.normalize_obs(obs)).numpy()
+        return float(np.mean((predicted - labels) ** 2))
+
+    before = loss()
+    optimiser = torch.optim.Adam(student.policy.parameters(), lr=3e-3)
+    settings = DistillationSettings(updates_per_rollout=60, batch_size=64)
+    _update(student, optimiser, buffer, normalization, settings, rng)
+    assert loss() < 0.5 * before
