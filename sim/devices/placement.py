@@ -22,6 +22,9 @@ def attach_device(
     """Attach the device stored at ``path`` to ``spec``'s world under ``prefix``, its origin at ``origin`` (world,
     m), turned by MJCF euler angles ``euler_deg`` (x, y, z, rotating axes).
 
+    The eye camera sees what MJCF shows by default (geoms of groups 0-2, as the upload's preview draws them):
+    they join the eye's group of task objects; geoms of the hidden groups stay hidden.
+
     ``touchable``: the device's collision geoms (those with a ``contype`` or ``conaffinity``) collide with the
     fingertip (:data:`sim.assets.CONTACT_TYPE`) and not with one another, as the built-in devices' do, so that a
     button's cap can sit in a hole of its panel; otherwise the arm passes through the device. ``prepare`` may add
@@ -31,11 +34,15 @@ def attach_device(
     import numpy as np
 
     from sim.assets import CONTACT_AFFINITY, CONTACT_TYPE
+    from sim.devices.preview import PREVIEW_GEOM_GROUPS
+    from sim.perception import EYE_GEOM_GROUPS
 
     device = load_device_spec(path)
     if prepare is not None:
         prepare(device)
     for geom in device.geoms:
+        if geom.group in PREVIEW_GEOM_GROUPS:
+            geom.group = EYE_GEOM_GROUPS[0]
         if touchable and (geom.contype or geom.conaffinity):
             geom.contype, geom.conaffinity = CONTACT_TYPE, CONTACT_AFFINITY
         elif not touchable:

@@ -251,6 +251,30 @@ def test_a_device_beside_random_targets_changes_neither_the_arm_nor_the_targets(
     beside.close()
 
 
+def test_the_eye_sees_a_device_and_what_it_hides(panel, tmp_path):
+    """A device's visible geoms are in the eye's image: a wall between the eye and the target plane hides the
+    target; a geom of a hidden group (3) is not drawn."""
+    wall = tmp_path / "wall.xml"
+    wall.write_text('<mujoco><worldbody><geom type="box" size="0.005 0.4 0.4" rgba="0.5 0.5 0.5 1"/>'
+                    '</worldbody></mujoco>')  # fmt: skip
+    hidden = tmp_path / "hidden.xml"
+    hidden.write_text(wall.read_text().replace('type="box"', 'type="box" group="3"'))
+
+    def depth_at_target(device):
+        params = {"device_path": str(device), "device_position_m": [0.3, -0.1, 0.1]} if device else {}
+        env = SimUserEnv(task_config=PointingConfig(**params), vision=True)
+        env.reset(seed=0)
+        env.physics.state.mocap_pos[env.task._mocap_id] = env.task.focus_point
+        env.physics.forward()
+        depth = (env._observe()["vision"][0, 40, 60] + 1) / 2 * 2.0
+        env.close()
+        return depth
+
+    open_view = depth_at_target(None)
+    assert depth_at_target(wall) < open_view - 0.15  # the wall, nearer than the target
+    assert depth_at_target(hidden) == pytest.approx(open_view)
+
+
 def test_a_curriculum_can_move_and_shrink_the_target_plane_between_episodes():
     env = SimUserEnv(vision=False)
     env.update_task_config(plane_offset_right_m=-0.05, plane_width_m=0.30, plane_height_m=0.20)
