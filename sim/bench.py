@@ -165,6 +165,42 @@ def run(config: BenchConfig = BenchConfig()) -> None:
     )
     vec.close()
     env.close()
+    _shared_eyes(config, rng)
+
+
+def _shared_eyes(config: BenchConfig, rng: np.random.Generator) -> None:
+    """Steps/s of a vectorised env with depth vision whose eyes draw in one GL context (the default) against
+    one context each, in alternating rounds."""
+    envs = min(config.vec_envs, 8)
+    actions = rng.uniform(-1, 1, size=(envs, len(MUSCLES))).astype(np.float32)
+    rates: dict[bool, list[float]] = {True: [], False: []}
+    vecs = {share: BatchVecEnv([SimUserEnv for _ in range(envs)], share_eye=share) for share in rates}
+    for vec in vecs.values():
+        vec.seed(0)
+        vec.reset()
+
+    def stepper(vec: BatchVecEnv) -> Callable[[], int]:
+        def step() -> int:
+            vec.step(actions)
+            return envs
+
+        return step
+
+    for _ in range(config.rounds):
+        for share, vec in vecs.items():
+            rates[share].append(_rate(stepper(vec), config.seconds / 3))
+    ratios = [a / b for a, b in zip(rates[True], rates[False], strict=True)]
+    _emit(
+        "vec_env_steps_per_s_depth_vision_shared_eye",
+        statistics.median(rates[True]),
+        "steps/s",
+        envs=envs,
+        separate_eyes_steps_per_s=round(statistics.median(rates[False]), 1),
+        ratio_to_separate_eyes=round(statistics.median(ratios), 3),
+        ratios=[round(r, 3) for r in ratios],
+    )
+    for vec in vecs.values():
+        vec.close()
 
 
 # -- training throughput ----------------------------------------------------------------------

@@ -140,9 +140,21 @@ class Vision:
             depth=self._wants_depth,
         )
         self._renderer = OffscreenRenderer(model, view)
+        self._owns_renderer = True
         self._lag_steps = 0 if config.history_s is None else max(1, round(config.history_s / control_period_s))
         self._frames: deque[np.ndarray] = deque(maxlen=self._lag_steps + 1)
         self._stack = 2 if self._lag_steps else 1
+
+    def share_eye(self, other: Vision) -> None:
+        """Render with ``other``'s renderer from now on: environments of one model in one process then draw in one
+        GL context, without switching contexts between them. Each still draws its own model and state; ``other``
+        must outlive this one and see with the same eye."""
+        if other is self:
+            return
+        if other._renderer.view != self._renderer.view:
+            raise ValueError("only eyes of the same view can share a renderer")
+        self.close()
+        self._renderer, self._owns_renderer = other._renderer, False
 
     def space(self) -> spaces.Box:
         c = self.config
@@ -172,7 +184,8 @@ class Vision:
         return frame
 
     def close(self) -> None:
-        self._renderer.close()
+        if self._owns_renderer:
+            self._renderer.close()
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, Vec
 
 from sim.body import MUSCLES
 from sim.env import SimUserEnv
+from sim.perception import Vision
 from sim.physics import STATE_FIELDS, SimState
 
 
@@ -57,12 +58,19 @@ class BatchRowPhysics:
 class BatchVecEnv(VecEnv):
     """``n`` environments from ``env_fn``, stepped together on ``nthread`` threads (0: all cores)."""
 
-    def __init__(self, env_fns: Sequence[Callable[[], SimUserEnv]], nthread: int = 0):
+    def __init__(self, env_fns: Sequence[Callable[[], SimUserEnv]], nthread: int = 0, share_eye: bool = True):
         self.envs = [fn() for fn in env_fns]
         first = self.envs[0]
         for env in self.envs:
             if env.substeps != first.substeps or env.model.nq != first.model.nq:
                 raise ValueError("all environments of a BatchVecEnv need the same model layout and action rate")
+        if share_eye:
+            # One GL context draws every environment's eye (see `simuser bench`: it saves the context switches).
+            eyes = [next((p for p in env.perceptions if isinstance(p, Vision)), None) for env in self.envs]
+            if eyes[0] is not None:
+                for eye in eyes[1:]:
+                    if eye is not None and eye.config == eyes[0].config:
+                        eye.share_eye(eyes[0])
         super().__init__(len(self.envs), first.observation_space, first.action_space)
         self.batch = mujoco.batch.Batch(first.model, nsim=len(self.envs), nthread=nthread, persistent=True)
         # Each simulation runs on its environment's own model, which its task edits.
@@ -118,7 +126,8 @@ class BatchVecEnv(VecEnv):
         return self._copy_obs(), rewards, dones, infos
 
     def close(self) -> None:
-        for env in self.envs:
+        # The first environment's eye may draw for the others: it closes last.
+        for env in reversed(self.envs):
             env.close()
 
     def _targets(self, indices) -> list[SimUserEnv]:

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from sim.env import SimUserEnv
+from sim.perception import Vision
 from sim.vec_env import BatchVecEnv
 
 
@@ -9,6 +10,10 @@ from sim.vec_env import BatchVecEnv
 def test_batched_envs_match_single_envs_stepped_in_a_loop(vision):
     n, steps = 3, 120 if not vision else 30
     vec = BatchVecEnv([lambda: SimUserEnv(vision=vision) for _ in range(n)])
+    if vision:
+        # One renderer (one GL context) draws every environment's eye; the images are those of separate eyes.
+        eyes = [p for env in vec.envs for p in env.perceptions if isinstance(p, Vision)]
+        assert len(eyes) == n and len({id(eye._renderer) for eye in eyes}) == 1
     vec.seed(40)
     vec_obs = vec.reset()
     singles = [SimUserEnv(vision=vision) for _ in range(n)]
