@@ -146,12 +146,14 @@ def shipped_provenance(folder: Path, repository: Path = CHECKOUT, use_git: bool 
 
 
 def _stage_start(config: RunConfig, declared: dict[str, Any], repository: Path, use_git: bool) -> dict[str, Any]:
-    """The stage's start user and the checksum of its policy, where one is known: pinned, or read from git
-    (without git, the recorded one)."""
+    """The stage's start user (for a distilled user, its teacher) and the checksum of its policy, where one is
+    known: pinned, or read from git (without git, the recorded one)."""
     init_from = config.training.init_from
-    if not init_from:
+    teacher = config.distillation.teacher if config.distillation is not None else ""
+    if not init_from and not teacher:
         return {"init_from": None, "policy_sha256": None}
-    reference = parse_start(init_from)
+    start = {"init_from": init_from} if init_from else {"teacher": teacher}
+    reference = parse_start(init_from or teacher)
     sha256 = reference.sha256 or None
     if reference.commit and not sha256:
         if use_git:
@@ -159,7 +161,7 @@ def _stage_start(config: RunConfig, declared: dict[str, Any], repository: Path, 
             sha256 = hashlib.sha256(policy).hexdigest()
         else:
             sha256 = declared.get("start", {}).get("policy_sha256")
-    return {"init_from": init_from, "policy_sha256": sha256}
+    return {**start, "policy_sha256": sha256}
 
 
 def _shipped_in(folder: Path, repository: Path) -> dict[str, str] | None:

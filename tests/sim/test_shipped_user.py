@@ -1,5 +1,7 @@
 """The shipped users, evaluated as `simuser evaluate NAME` does."""
 
+import csv
+
 import pytest
 
 from sim.evaluation import evaluate
@@ -58,3 +60,27 @@ def test_shipped_remote_driving_user_parks_cars_that_start_outside_the_box(tmp_p
     assert summary["episodes_started_outside"] == 18
     assert summary["parked_at_end_rate_started_outside"] >= 0.25
     assert summary["mean_time_to_park_started_outside_s"] < 5.0
+
+
+#: A grey wall 80 cm square, 30 cm ahead of and 10 cm above the shoulder: between the eye and the target plane.
+WALL_XML = '<mujoco><worldbody><geom type="box" size="0.005 0.4 0.4" rgba="0.5 0.5 0.5 1"/></worldbody></mujoco>'
+
+
+@pytest.mark.slow
+def test_a_wall_before_the_targets_blinds_the_user_that_sees_and_not_the_one_that_reads(tmp_path):
+    """Evidence that the vision user sees: hidden behind a wall (a device the arm passes through), the targets
+    are lost to it; the privileged user, which reads their coordinates, hits exactly the same ones."""
+    wall = tmp_path / "wall.xml"
+    wall.write_text(WALL_XML)
+    walled = {"device_path": str(wall), "device_position_m": [0.3, -0.1, 0.1]}
+    hits = {}
+    for user in ("pointing", "pointing_vision"):
+        for view, params in (("open", {}), ("walled", walled)):
+            out = tmp_path / f"{user}-{view}"
+            evaluate(user, out, episodes=3, seed=321, task_params={"targets_per_episode": 4, **params})
+            with open(out / "trials.csv") as table:
+                hits[user, view] = [row["hit"] == "1" for row in csv.DictReader(table)]
+    assert len(hits["pointing", "open"]) == 12
+    assert hits["pointing", "walled"] == hits["pointing", "open"]
+    assert sum(hits["pointing_vision", "open"]) >= 9
+    assert sum(hits["pointing_vision", "walled"]) <= 3
