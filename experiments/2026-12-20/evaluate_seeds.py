@@ -30,7 +30,7 @@ HEADLINES = {
         "parked_at_end_rate_started_outside",
         "episodes_started_outside",
         "mean_time_to_park_started_outside_s",
-    ],  # fmt: skip
+    ],
     "device": ["success_rate", "sequences.success_rate", "mean_operate_time_s"],
 }
 
