@@ -109,7 +109,11 @@ async function startEvaluation(page, device) {
   await form.waitFor();
   check((await page.getByLabel('Device', { exact: true }).inputValue()) === device.id, 'the device is not preselected');
   check((await page.getByLabel('Task', { exact: true }).inputValue()) === 'device', "the task is not the device's target sites");
-  check((await page.getByLabel('Trained user', { exact: true }).inputValue()) === 'shipped:pointing', 'shipped:pointing is not offered first');
+  // On a device its look matters: the shipped user that sees is preselected, and the list says who sees.
+  check((await page.getByLabel('Trained user', { exact: true }).inputValue()) === 'shipped:pointing_vision', 'the pointing user that sees is not preselected on a device');
+  const seeing = await page.getByLabel('Trained user', { exact: true }).locator('option[value="shipped:pointing_vision"]').textContent();
+  const reading = await page.getByLabel('Trained user', { exact: true }).locator('option[value="shipped:pointing"]').textContent();
+  check(seeing.includes('sees its target') && reading.includes('reads the target’s coordinates'), `the users do not say how they perceive: ${seeing} / ${reading}`);
   check(await page.getByLabel('target_play').isChecked(), 'target_play is not ticked');
   check(!(await page.getByLabel('label', { exact: true }).isChecked()), 'the site "label" is ticked');
 
