@@ -235,8 +235,9 @@ def test_named_target_sites_and_clear_errors_for_missing_ones(panel, tmp_path):
 
 
 def test_a_device_beside_random_targets_changes_neither_the_arm_nor_the_targets(panel):
-    plain = SimUserEnv(target=True)
-    beside = SimUserEnv(task_config=PointingConfig(device_path=str(panel)), target=True)
+    # Without the eye, which sees the device (test_the_eye_sees_a_device_and_what_it_hides).
+    plain = SimUserEnv(target=True, vision=False)
+    beside = SimUserEnv(task_config=PointingConfig(device_path=str(panel)), target=True, vision=False)
     first, _ = plain.reset(seed=4)
     second, _ = beside.reset(seed=4)
     for key in first:

@@ -62,6 +62,7 @@ def test_bench_prints_every_figure_as_json():
         "eye_depth_frames_per_s",
         "env_steps_per_s_depth_vision",
         "vec_env_steps_per_s_no_vision",
+        "vec_env_steps_per_s_depth_vision_shared_eye",
     }
     for name, row in figures.items():
         if name != "physics_timer_breakdown":
