@@ -38,10 +38,12 @@ from sim.config import SHA256_PIN, ConfigError, DistillationSettings, RunConfig,
 from sim.files import write_atomic
 from sim.start_user import resolve_start_user, sha256_file
 from sim.tasks import task_entry
+from sim.tasks.base import EpisodeTrials, TrialEvents
 from sim.training import (
     METRICS,
     Progress,
     ProgressHook,
+    linear_schedule,
     make_model,
     make_vec_env,
     open_run,
@@ -158,10 +160,9 @@ def teacher_action(teacher: User, obs: dict[str, np.ndarray]) -> np.ndarray:
 
 
 def _mixing(settings: DistillationSettings, step: int) -> float:
-    start, final = settings.teacher_mixing
-    if settings.mixing_steps == 0:
-        return final
-    return start + (final - start) * min(step / settings.mixing_steps, 1.0)
+    """The teacher mixing at ``step``: ``teacher_mixing`` falls linearly over ``mixing_steps``, then holds."""
+    done = min(step / settings.mixing_steps, 1.0) if settings.mixing_steps else 1.0
+    return linear_schedule(*settings.teacher_mixing)(1.0 - done)
 
 
 # -- the run ---------------------------------------------------------------------------------
@@ -347,26 +348,20 @@ def _checkpoint(student: PPO, optimiser: torch.optim.Optimizer, run_dir: Path) -
 class _StudentEpisodes:
     """Success of the finished episodes, of all and of those the student ran without a teacher's action."""
 
-    def __init__(self, n_envs: int, events):
-        self.events = events
-        self._hits, self._trials = np.zeros(n_envs), np.zeros(n_envs)
+    def __init__(self, n_envs: int, events: TrialEvents):
+        self._trials = EpisodeTrials(events, n_envs)
         self._helped = np.zeros(n_envs, dtype=bool)
         self.all: list[float] = []
         self.alone: list[float] = []
 
     def record(self, by_teacher: np.ndarray, dones: np.ndarray, infos: list[dict[str, Any]]) -> None:
         self._helped |= by_teacher
-        for index, (info, done) in enumerate(zip(infos, dones, strict=True)):
-            self._hits[index] += self.events.succeeded(info)
-            self._trials[index] += self.events.ended(info)
-            if done:
-                if self._trials[index]:
-                    rate = self._hits[index] / self._trials[index]
-                    self.all.append(rate)
-                    if not self._helped[index]:
-                        self.alone.append(rate)
-                self._hits[index] = self._trials[index] = 0
-                self._helped[index] = False
+        for index, rate in self._trials.step(infos, dones):
+            if rate is not None:
+                self.all.append(rate)
+                if not self._helped[index]:
+                    self.alone.append(rate)
+            self._helped[index] = False
 
     def recent(self, episodes: int = 100) -> dict[str, Any]:
         def mean(values: list[float]) -> float | None:

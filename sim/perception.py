@@ -139,8 +139,10 @@ class Vision:
             rgb=bool(self._colour),
             depth=self._wants_depth,
         )
-        self._renderer = OffscreenRenderer(model, view)
-        self._owns_renderer = True
+        self._model, self._view = model, view
+        # The GL context is made at the first frame, so an eye that shares another's never makes its own.
+        self._renderer: OffscreenRenderer | None = None
+        self._shared_from: Vision | None = None
         self._lag_steps = 0 if config.history_s is None else max(1, round(config.history_s / control_period_s))
         self._frames: deque[np.ndarray] = deque(maxlen=self._lag_steps + 1)
         self._stack = 2 if self._lag_steps else 1
@@ -151,10 +153,18 @@ class Vision:
         must outlive this one and see with the same eye."""
         if other is self:
             return
-        if other._renderer.view != self._renderer.view:
+        if other._view != self._view:
             raise ValueError("only eyes of the same view can share a renderer")
         self.close()
-        self._renderer, self._owns_renderer = other._renderer, False
+        self._shared_from = other
+
+    def renderer(self) -> OffscreenRenderer:
+        """The renderer this eye draws with (its own, made now if need be, or the one it shares)."""
+        if self._shared_from is not None:
+            return self._shared_from.renderer()
+        if self._renderer is None:
+            self._renderer = OffscreenRenderer(self._model, self._view)
+        return self._renderer
 
     def space(self) -> spaces.Box:
         c = self.config
@@ -162,7 +172,7 @@ class Vision:
         return spaces.Box(-1.0, 1.0, shape=shape, dtype=np.float32)
 
     def _frame(self, model: mujoco.MjModel, physics: Physics) -> np.ndarray:
-        rgb, depth = self._renderer.render(model, physics.render_data())
+        rgb, depth = self.renderer().render(model, physics.render_data())
         planes: list[np.ndarray] = []
         if rgb is not None:
             planes.extend(rgb[:, :, i].astype(np.float32) / 127.5 - 1.0 for i in self._colour)
@@ -184,8 +194,9 @@ class Vision:
         return frame
 
     def close(self) -> None:
-        if self._owns_renderer:
+        if self._renderer is not None:
             self._renderer.close()
+            self._renderer = None
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,7 @@ from sim.env import SimUserEnv
 from sim.files import write_atomic
 from sim.start_user import resolve_start_user
 from sim.tasks import task_entry
-from sim.tasks.base import TrialEvents
+from sim.tasks.base import EpisodeTrials, TrialEvents
 from sim.transfer import initialise_from
 from sim.user import CHECKPOINTS, FINAL_NORMALIZATION, FINAL_POLICY, latest_checkpoint
 from sim.vec_env import BatchVecEnv
@@ -259,23 +259,19 @@ class EpisodeStatsCallback(BaseCallback):
         self.returns: list[float] = []
         self.lengths: list[int] = []
         self.success_rates: list[float] = []
-        self._hits = np.zeros(0)
-        self._trials = np.zeros(0)
+        self._trials = EpisodeTrials(trial_events, 0)
 
     def _on_training_start(self) -> None:
-        self._hits, self._trials = np.zeros(self.training_env.num_envs), np.zeros(self.training_env.num_envs)
+        self._trials = EpisodeTrials(self.trial_events, self.training_env.num_envs)
 
     def _on_step(self) -> bool:
-        for index, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
-            self._hits[index] += self.trial_events.succeeded(info)
-            self._trials[index] += self.trial_events.ended(info)
-            if done:
-                if "episode" in info:
-                    self.returns.append(float(info["episode"]["r"]))
-                    self.lengths.append(int(info["episode"]["l"]))
-                if self._trials[index]:
-                    self.success_rates.append(self._hits[index] / self._trials[index])
-                self._hits[index] = self._trials[index] = 0
+        infos = self.locals["infos"]
+        for index, rate in self._trials.step(infos, self.locals["dones"]):
+            if "episode" in infos[index]:
+                self.returns.append(float(infos[index]["episode"]["r"]))
+                self.lengths.append(int(infos[index]["episode"]["l"]))
+            if rate is not None:
+                self.success_rates.append(rate)
         return True
 
     def recent(self, episodes: int = 100) -> dict[str, Any]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import functools
 import importlib.resources
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -35,6 +35,26 @@ class TrialEvents:
 
     def ended(self, info: Mapping[str, Any]) -> bool:
         return self.succeeded(info) or any(info.get(event) for event in self.failure)
+
+
+class EpisodeTrials:
+    """Counts each environment's trials of a vectorised run; :meth:`step` returns the success rate of every
+    episode that ended at that step, as ``(env index, successes / trials)``, ``None`` for one without trials."""
+
+    def __init__(self, events: TrialEvents, n_envs: int):
+        self.events = events
+        self._hits, self._trials = np.zeros(n_envs), np.zeros(n_envs)
+
+    def step(self, infos: Sequence[Mapping[str, Any]], dones: Iterable[bool]) -> list[tuple[int, float | None]]:
+        ended: list[tuple[int, float | None]] = []
+        for index, (info, done) in enumerate(zip(infos, dones, strict=True)):
+            self._hits[index] += self.events.succeeded(info)
+            self._trials[index] += self.events.ended(info)
+            if done:
+                trials = self._trials[index]
+                ended.append((index, float(self._hits[index] / trials) if trials else None))
+                self._hits[index] = self._trials[index] = 0
+        return ended
 
 
 @dataclass(frozen=True)

@@ -13,9 +13,12 @@ def test_batched_envs_match_single_envs_stepped_in_a_loop(vision):
     if vision:
         # One renderer (one GL context) draws every environment's eye; the images are those of separate eyes.
         eyes = [p for env in vec.envs for p in env.perceptions if isinstance(p, Vision)]
-        assert len(eyes) == n and len({id(eye._renderer) for eye in eyes}) == 1
+        assert len(eyes) == n and len({id(eye.renderer()) for eye in eyes}) == 1
     vec.seed(40)
     vec_obs = vec.reset()
+    if vision:
+        # The eyes that share never made a GL context of their own.
+        assert sum(eye._renderer is not None for eye in eyes) == 1
     singles = [SimUserEnv(vision=vision) for _ in range(n)]
     single_obs = [env.reset(seed=40 + i)[0] for i, env in enumerate(singles)]
     for i in range(n):
