@@ -108,6 +108,59 @@ def test_car_starts_at_least_the_minimum_distance_from_the_box_uniformly():
         RemoteDrivingConfig(car_min_start_distance_m=0.5)
 
 
+def test_car_starts_on_the_asked_side_of_the_box_as_often_as_asked():
+    rng = np.random.default_rng(1)
+    config = RemoteDrivingConfig(car_min_start_distance_m=0.2, car_start_left_probability=0.8)
+    boxes = rng.uniform(-0.1, 0.1, 2000)  # room on both sides
+    left = np.mean([car_start(box, config, rng) < box - 0.2 + 1e-9 for box in boxes])
+    assert 0.76 < left < 0.84
+    # With no room on the asked side the car starts on the other.
+    always_left = dataclasses.replace(config, car_start_left_probability=1.0)
+    assert all(car_start(-0.35, always_left, rng) >= -0.15 for _ in range(50))
+    assert all(car_start(0.0, always_left, rng) <= -0.2 for _ in range(50))
+    with pytest.raises(ValueError, match="car_start_left_probability"):
+        RemoteDrivingConfig(car_start_left_probability=1.5)
+
+
+def test_car_approach_pays_for_each_metre_closer_and_takes_for_each_metre_away():
+    env = still_env(RemoteDrivingConfig(car_approach_reward_per_m=10.0))
+    task, state = env.task, env.physics.state
+    knob = task.target_position.copy()
+    task.box_position_m = 0.0
+    paid = []
+    for car in (0.4, 0.35, 0.38, 0.38):
+        state.qpos[task._ids["car_qpos"]] = car
+        env.physics.forward()
+        paid.append(task.step(env.model, state, knob, DT, env.np_random).reward_terms["car_approach"])
+    # 5 cm closer, 3 cm away, still.
+    assert paid[1:] == [pytest.approx(0.5), pytest.approx(-0.3), pytest.approx(0.0)]
+    # The paper's reward has no such term.
+    _, _, _, _, info = still_env().step(np.zeros(26, dtype=np.float32))
+    assert info["reward_car_approach"] == 0.0
+
+
+def test_push_side_moves_the_fingertips_goal_to_the_side_that_drives_the_car_towards_the_box():
+    env = still_env(RemoteDrivingConfig(push_side_offset_m=0.015))
+    task, state = env.task, env.physics.state
+    knob = task.target_position.copy()
+    behind, in_front = knob - [0.015, 0.0, 0.0], knob + [0.015, 0.0, 0.0]
+
+    def fingertip_term(car_m, fingertip):
+        task.box_position_m = 0.0
+        state.qpos[task._ids["car_qpos"]] = car_m
+        env.physics.forward()
+        return task.step(env.model, state, fingertip, DT, env.np_random).reward_terms["fingertip_stick"]
+
+    # Car left of the box: it has to go right, a forward push, from behind the knob.
+    assert fingertip_term(-0.3, behind) == pytest.approx(0.0)
+    assert fingertip_term(-0.3, in_front) == pytest.approx(distance_reward(0.03, 3.0))
+    # Car right of the box: from in front.
+    assert fingertip_term(0.3, in_front) == pytest.approx(0.0)
+    # Car in the box: the knob's centre, as in the paper.
+    assert fingertip_term(0.05, knob) == pytest.approx(0.0)
+    assert fingertip_term(0.05, behind) == pytest.approx(distance_reward(0.015, 3.0))
+
+
 def test_car_follows_the_stick_by_second_order_dynamics():
     config = RemoteDrivingConfig()
     env = still_env(config)

@@ -16,6 +16,10 @@ Reward, eq. (8), with D(d) = exp(-distance_scale · d) − 1::
     r = D(|fingertip − knob|) + D(|car − box|) / 10
         + stick_bonus   once, when the fingertip first touches the knob
         + touch_reward_per_s · dt  while it touches the knob (ours, off by default)
+        + car_approach_reward_per_m · (how much closer the car came this step)  (ours, off by default)
+
+With ``push_side_offset_m`` (ours, 0 by default) the fingertip term's knob point moves behind the knob while
+the car has to go right and in front of it while it has to go left: the side a push there tilts the right way.
         + parked_bonus  while the car is inside the box and slower than parked_speed_m_per_s
 
 The environment subtracts the effort cost. Episodes last ``episode_s`` and end by truncation;
@@ -84,12 +88,25 @@ class RemoteDrivingConfig:
     """Reward for each second the fingertip touches the knob (0: the paper's; only the first touch pays). The
     shipped user hovers a few centimetres short of the knob in half the episodes it loses: eq. 8 pays little
     for the last centimetres, and the one-off bonus pays nothing for staying on the stick."""
+    push_side_offset_m: float = bounded(0.0, at_least=0, at_most=0.1)
+    """When above 0, eq. 8's fingertip term measures the distance to a point this far behind the knob's centre
+    while the car has to go right (a forward push) and this far in front of it while the car has to go left (0:
+    the knob's centre, the paper's). The shipped user reaches every knob from the front, 1.4-2.6 cm ahead of its
+    centre, so it can only pull the stick back, and it loses every car that has to go right."""
+    car_approach_reward_per_m: float = bounded(0.0, at_least=0, at_most=1000)
+    """Reward for each metre the car comes closer to the box in a step, the same taken for each metre it goes
+    away (0: the paper's). Eq. 8's car term is a tenth of the fingertip's and barely changes between two steps,
+    so it hardly tells a tilt the right way from the wrong one; this term does."""
     parked_bonus: float = bounded(8.0, at_least=0, at_most=1000)
     episode_s: float = bounded(10.0, above=0, at_most=600)
     car_min_start_distance_m: float = bounded(0.0, at_least=0, at_most=10)
     """The car starts at least this far from the box's centre (the paper: 0, anywhere). Above half
     the box's length the car never starts parked, which a training curriculum uses at first:
     otherwise a user learns early on that touching the stick loses the bonus it was given."""
+    car_start_left_probability: float | None = bounded(None, at_least=0, at_most=1)
+    """The chance that the car starts on the box's left (None: the paper's, uniformly along the track, so each
+    side as often as it is long). A side with no room for the car gives way to the other. Driving right and
+    driving left are different pushes on the knob, and a user may know only one of them."""
 
     def __post_init__(self) -> None:
         check_bounds(self)
@@ -114,12 +131,16 @@ def car_acceleration(tilt_rad: float, config: RemoteDrivingConfig) -> float:
 
 
 def car_start(box_m: float, config: RemoteDrivingConfig, rng: np.random.Generator) -> float:
-    """A car position drawn uniformly from the track's points at least
-    ``car_min_start_distance_m`` from the box's centre ``box_m``."""
+    """A car position at least ``car_min_start_distance_m`` from the box's centre ``box_m``: drawn uniformly
+    from the track's points, or first a side with ``car_start_left_probability`` and then uniformly on it."""
     travel, gap = car_track.car_travel_m(config.track_length_m), config.car_min_start_distance_m
     left = max(0.0, (box_m - gap) + travel)  # length of [-travel, box - gap]
     right = max(0.0, travel - (box_m + gap))  # length of [box + gap, travel]
-    u = float(rng.uniform(0.0, left + right))
+    p_left = config.car_start_left_probability
+    if p_left is None or left == 0.0 or right == 0.0:
+        u = float(rng.uniform(0.0, left + right))
+    else:
+        u = float(rng.uniform(0.0, left)) if rng.random() < p_left else left + float(rng.uniform(0.0, right))
     return -travel + u if u < left else box_m + gap + (u - left)
 
 
@@ -148,6 +169,7 @@ class RemoteDrivingTask:
         self.car_velocity_m_per_s = 0.0
         self.stick_tilt_rad = 0.0
         self.touched_stick = False
+        self._car_distance_m = abs(self.car_position_m - self.box_position_m)
         self._time_s = 0.0
         self._ids: dict[str, int] = {}
 
@@ -200,6 +222,7 @@ class RemoteDrivingTask:
         self.stick_tilt_rad = 0.0
         self.target_position = self._pivot + np.array([0.0, 0.0, gamepad.knob_height_m()])
         self.touched_stick = False
+        self._car_distance_m = abs(self.car_position_m - self.box_position_m)
         self._time_s = 0.0
 
     def read(self, state: SimState) -> tuple[float, float, float, np.ndarray]:
@@ -222,15 +245,21 @@ class RemoteDrivingTask:
         offset = fingertip - self.target_position
         finger_distance = math.sqrt(float(offset @ offset))
         car_distance = abs(self.car_position_m - self.box_position_m)
+        # Forward (+x) tilt drives the car right (towards larger positions): push from behind to go right.
+        way = float(np.sign(self.box_position_m - self.car_position_m)) if car_distance > c.target_length_m / 2 else 0.0
+        push_point = self.target_position - np.array([way * c.push_side_offset_m, 0.0, 0.0])
+        push_distance = float(np.linalg.norm(fingertip - push_point))
         parked = car_distance <= c.target_length_m / 2 and abs(self.car_velocity_m_per_s) < c.parked_speed_m_per_s
         truncated = self._time_s >= c.episode_s - 1e-9
         reward_terms = {
-            "fingertip_stick": distance_reward(finger_distance, c.distance_scale),
+            "fingertip_stick": distance_reward(push_distance, c.distance_scale),
             "car_target": c.car_distance_weight * distance_reward(car_distance, c.distance_scale),
             "stick_bonus": c.stick_bonus if first_touch else 0.0,
             "stick_touch": c.touch_reward_per_s * dt_s if touching else 0.0,
+            "car_approach": c.car_approach_reward_per_m * (self._car_distance_m - car_distance),
             "parked_bonus": c.parked_bonus if parked else 0.0,
         }
+        self._car_distance_m = car_distance
         events: dict[str, bool | int | float] = {
             "fingertip_stick_distance_m": finger_distance,
             "car_target_distance_m": car_distance,
