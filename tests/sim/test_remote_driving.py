@@ -143,7 +143,8 @@ def test_push_side_moves_the_fingertips_goal_to_the_side_that_drives_the_car_tow
     env = still_env(RemoteDrivingConfig(push_side_offset_m=0.015))
     task, state = env.task, env.physics.state
     knob = task.target_position.copy()
-    behind, in_front = knob - [0.015, 0.0, 0.0], knob + [0.015, 0.0, 0.0]
+    step = np.array([0.015, 0.0, 0.0])
+    behind, in_front = knob - step, knob + step
 
     def fingertip_term(car_m, fingertip):
         task.box_position_m = 0.0
