@@ -17,11 +17,10 @@ Reward, eq. (8), with D(d) = exp(-distance_scale · d) − 1::
         + stick_bonus   once, when the fingertip first touches the knob
         + touch_reward_per_s · dt  while it touches the knob (ours, off by default)
         + car_approach_reward_per_m · (how much closer the car came this step)  (ours, off by default)
+        + parked_bonus  while the car is inside the box and slower than parked_speed_m_per_s
 
 With ``push_side_offset_m`` (ours, 0 by default) the fingertip term's knob point moves behind the knob while
 the car has to go right and in front of it while it has to go left: the side a push there tilts the right way.
-        + parked_bonus  while the car is inside the box and slower than parked_speed_m_per_s
-
 The environment subtracts the effort cost. Episodes last ``episode_s`` and end by truncation;
 the task has no stateful information.
 """
@@ -245,11 +244,13 @@ class RemoteDrivingTask:
         offset = fingertip - self.target_position
         finger_distance = math.sqrt(float(offset @ offset))
         car_distance = abs(self.car_position_m - self.box_position_m)
-        # Forward (+x) tilt drives the car right (towards larger positions): push from behind to go right.
-        way = float(np.sign(self.box_position_m - self.car_position_m)) if car_distance > c.target_length_m / 2 else 0.0
-        push_point = self.target_position - np.array([way * c.push_side_offset_m, 0.0, 0.0])
-        push_distance = float(np.linalg.norm(fingertip - push_point))
-        parked = car_distance <= c.target_length_m / 2 and abs(self.car_velocity_m_per_s) < c.parked_speed_m_per_s
+        inside = car_distance <= c.target_length_m / 2
+        push_distance = finger_distance
+        if c.push_side_offset_m and not inside:
+            # Forward (+x) tilt drives the car right (towards larger positions): push from behind to go right.
+            way = math.copysign(c.push_side_offset_m, self.box_position_m - self.car_position_m)
+            push_distance = math.dist(fingertip, self.target_position - np.array([way, 0.0, 0.0]))
+        parked = inside and abs(self.car_velocity_m_per_s) < c.parked_speed_m_per_s
         truncated = self._time_s >= c.episode_s - 1e-9
         reward_terms = {
             "fingertip_stick": distance_reward(push_distance, c.distance_scale),
