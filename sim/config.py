@@ -198,15 +198,21 @@ class CurriculumPoint:
 class DistillationSettings:
     """Training a user that sees from one that reads the target (``simuser distill``, :mod:`sim.distillation`).
 
-    DAgger: the student acts, the teacher labels every state the student visits with its own action, and the
-    student's mean action regresses onto the teacher's over the states gathered so far. While the teacher
-    mixing is above zero, each action is the teacher's with that probability, so the first states look like
-    the teacher's own. The student's observation is this config's perception (e.g. the eye camera, no
-    ``target``); ``ppo`` gives its network, ``training`` its steps, seed and checkpoints."""
+    DAgger: the student acts, the teacher labels every state the student visits with its own action (or, with
+    ``learns = "target"``, the target it reads), and the student regresses onto the labels over the states
+    gathered so far. While the teacher mixing is above zero, each action is the teacher's with that
+    probability, so the first states look like the teacher's own. The student's observation is this config's
+    perception (e.g. the eye camera, no ``target``); ``ppo`` gives its network, ``training`` its steps, seed
+    and checkpoints."""
 
     teacher: str = ""
     """The user whose actions label the states, named as ``training.init_from`` names a user; the run's
     config records it pinned (``<name>@sha256:<hex>``)."""
+    learns: Literal["actions", "target"] = "actions"
+    """What the student learns from the teacher. ``actions``: a network of its own (``ppo``'s) regresses onto
+    the teacher's actions. ``target`` (the decoupled route): a network estimates, from what the student
+    observes, the target observation the teacher reads, and the teacher's own policy, unchanged, acts on the
+    estimate; the student must observe what the teacher does, less the target."""
     teacher_mixing: tuple[float, ...] = bounded((1.0, 0.0), at_least=0, at_most=1)
     """``[start, final]``: probability that an action is the teacher's, falling linearly over ``mixing_steps``."""
     mixing_steps: int = bounded(200_000, at_least=0, at_most=1_000_000_000)

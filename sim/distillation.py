@@ -6,7 +6,9 @@ both need; the student is shown its part, the teacher its own (:class:`Privilege
 environment takes the teacher's action with the probability of the teacher mixing (falling over
 ``distillation.mixing_steps``) and else the student's; either way the teacher's action for that state is kept,
 with the student's observation, in a buffer of the latest states. After each rollout the student's mean action
-regresses onto the teacher's (mean squared error) on batches from that buffer.
+regresses onto the teacher's (mean squared error) on batches from that buffer. With ``distillation.learns =
+"target"`` (the decoupled route, :class:`EstimatedTarget`) the labels are the target the teacher reads instead, and
+the student is the teacher's policy acting on its estimate of them.
 
 The run folder is an ordinary user's, so evaluation, reports and the platform load it as they load a trained
 one: ``config.toml`` (the teacher pinned by its policy's checksum), ``checkpoints/`` (the student's policy and
@@ -17,6 +19,7 @@ rollout: the loss, the teacher mixing, the success of the episodes the student r
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import os
@@ -30,6 +33,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 from stable_baselines3 import PPO
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 from torch import nn
@@ -43,6 +47,7 @@ from sim.training import (
     METRICS,
     Progress,
     ProgressHook,
+    SimUserExtractor,
     linear_schedule,
     make_model,
     make_vec_env,
@@ -118,6 +123,88 @@ def _keys(config: RunConfig, available: list[str]) -> list[str]:
         "stateful": perception.stateful,
     }
     return [key for key in available if wanted.get(key, False)]
+
+
+# -- the decoupled route: an estimate of the target in front of the teacher's policy --------------
+class EstimatedTarget(BaseFeaturesExtractor):
+    """The features of the teacher's policy, computed from an estimate of the target it reads.
+
+    A network of the student's size (the paper's CNN on ``vision`` and an MLP on the vector observations)
+    estimates the teacher's ``target`` observation, normalised as the teacher normalises it; the teacher's
+    own extractor then takes the estimate in the target's place and the student's other observations
+    (normalised with the teacher's statistics) in theirs. Only the estimator learns."""
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        teacher_space: spaces.Dict,
+        teacher_kwargs: dict[str, Any],
+        vector_features: int = 128,
+        cnn_features: int = 128,
+    ):
+        teacher = SimUserExtractor(teacher_space, **teacher_kwargs)
+        super().__init__(observation_space, features_dim=teacher.features_dim)
+        self.teacher_keys = list(teacher_space.spaces)
+        seen = SimUserExtractor(observation_space, vector_features, cnn_features)
+        target_size = int(np.prod(cast(spaces.Box, teacher_space["target"]).shape))
+        width = seen.features_dim
+        self.estimator = nn.Sequential(seen, nn.Linear(width, width), nn.LeakyReLU(), nn.Linear(width, target_size))
+        self.teacher = teacher.requires_grad_(False)
+
+    def estimate(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        return self.estimator(observations)
+
+    def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        target = self.estimate(observations)
+        return self.teacher({key: target if key == "target" else observations[key] for key in self.teacher_keys})
+
+
+def _check_decoupled(student_keys: list[str], teacher: User) -> None:
+    teacher_keys = list(cast(spaces.Dict, teacher.policy.observation_space).spaces)
+    if teacher.policy.policy_kwargs.get("features_extractor_class") is not SimUserExtractor:
+        raise ConfigError("learns = 'target' needs a teacher trained by simuser (its network reads the target)")
+    wanted = {key for key in teacher_keys if key != "target"} | set(IMAGE_KEYS)
+    if set(student_keys) != wanted:
+        raise ConfigError(
+            "with learns = 'target' the teacher's policy acts on the student's observations, so the student must "
+            f"observe what the teacher does less the target, plus the eye: {sorted(wanted)}, not {sorted(student_keys)}"
+        )
+
+
+def decoupled_model(config: RunConfig, env: VecNormalize, run_dir: Path, teacher: User) -> PPO:
+    """A policy that is the teacher's, weights and all, behind an estimator of the target (untrained) and with
+    the teacher's statistics for the student's vector observations (fixed: the teacher's policy expects them)."""
+    theirs = teacher.policy.policy_kwargs
+    kwargs: dict[str, Any] = {
+        "features_extractor_class": EstimatedTarget,
+        "features_extractor_kwargs": {
+            "teacher_space": teacher.policy.observation_space,
+            "teacher_kwargs": theirs.get("features_extractor_kwargs", {}),
+            "vector_features": config.ppo.vector_features,
+            "cnn_features": config.ppo.cnn_features,
+        },
+        **{key: theirs[key] for key in ("net_arch", "activation_fn", "log_std_init") if key in theirs},
+    }
+    model = make_model(config, env, run_dir, policy_kwargs=kwargs)
+    weights = model.policy.state_dict()
+    for name, value in teacher.policy.policy.state_dict().items():
+        for prefix in ("features_extractor.", "pi_features_extractor.", "vf_features_extractor."):
+            if name.startswith(prefix):
+                name = f"{prefix}teacher.{name.removeprefix(prefix)}"
+                break
+        weights[name] = value
+    model.policy.load_state_dict(weights)
+    if teacher.normalization is not None and env.norm_obs:
+        for key in env.norm_obs_keys or []:
+            env.obs_rms[key] = copy.deepcopy(teacher.normalization.obs_rms[key])
+    env.training = False
+    return model
+
+
+def teacher_target(teacher: User, obs: dict[str, np.ndarray]) -> np.ndarray:
+    """The target observation the teacher reads, normalised as its policy sees it."""
+    normalized = obs if teacher.normalization is None else teacher.normalization.normalize_obs(obs)
+    return np.asarray(normalized["target"], dtype=np.float32)
 
 
 # -- the gathered states -----------------------------------------------------------------------
@@ -240,6 +327,9 @@ def distill(
                 f"the teacher's {key!r} observation has shape {theirs}, this task's "
                 f"{cast(spaces.Dict, vec.observation_space)[key].shape}: give the student the teacher's task_params"
             )
+    learns_target = settings.learns == "target"
+    if learns_target:
+        _check_decoupled(student_keys, teacher_user)
     vector_keys = [key for key in student_keys if key not in IMAGE_KEYS]
     if checkpoint is not None:
         step, path = checkpoint
@@ -248,18 +338,27 @@ def distill(
     else:
         env = VecNormalize(view, norm_obs=config.training.normalize_observations, norm_reward=False,
                            norm_obs_keys=vector_keys)  # fmt: skip
-        student = make_model(config, env, run_dir)
-        with torch.no_grad():
-            cast(torch.Tensor, student.policy.log_std).copy_(cast(torch.Tensor, teacher_user.policy.policy.log_std))
-    parameters = [p for name, p in student.policy.named_parameters() if name != "log_std"]
+        if learns_target:
+            student = decoupled_model(config, env, run_dir, teacher_user)
+        else:
+            student = make_model(config, env, run_dir)
+            with torch.no_grad():
+                cast(torch.Tensor, student.policy.log_std).copy_(cast(torch.Tensor, teacher_user.policy.policy.log_std))
+    if learns_target:
+        env.training = False  # the teacher's statistics, fixed
+        parameters = list(cast(EstimatedTarget, student.policy.features_extractor).estimator.parameters())
+    else:
+        parameters = [p for name, p in student.policy.named_parameters() if name != "log_std"]
     optimiser = torch.optim.Adam(parameters, lr=settings.learning_rate)
     if checkpoint is not None:
         state = torch.load(path.with_name(f"distill_{step}.pt"), weights_only=True)
         optimiser.load_state_dict(state["optimiser"])
         student.num_timesteps = int(state["steps"])
 
-    actions = len(cast(spaces.Box, env.action_space).low)
-    buffer = StateBuffer(cast(spaces.Dict, view.observation_space), actions, settings.buffer_size)
+    teacher_space = cast(spaces.Dict, teacher_user.policy.observation_space)
+    labels_like = teacher_space["target"] if learns_target else env.action_space
+    label_size = int(np.prod(cast(spaces.Box, labels_like).shape))
+    buffer = StateBuffer(cast(spaces.Dict, view.observation_space), label_size, settings.buffer_size)
     rng = np.random.default_rng(config.training.seed + student.num_timesteps)
     events = task_entry(config.task).trial_events
     episodes = _StudentEpisodes(env.num_envs, events)
@@ -273,11 +372,12 @@ def distill(
             rollout_start, rollout_step = time.perf_counter(), student.num_timesteps
             mixing = _mixing(settings, student.num_timesteps)
             for _ in range(settings.rollout_steps):
-                labels = teacher_action(teacher_user, view.teacher_obs)
+                taught = teacher_action(teacher_user, view.teacher_obs)
+                labels = teacher_target(teacher_user, view.teacher_obs) if learns_target else taught
                 own = np.clip(mean_action(student, obs).numpy(), -1.0, 1.0)
                 by_teacher = rng.random(env.num_envs) < mixing
                 buffer.add(cast(dict, env.get_original_obs()), labels)
-                stepped, _, dones, infos = env.step(np.where(by_teacher[:, None], labels, own))
+                stepped, _, dones, infos = env.step(np.where(by_teacher[:, None], taught, own))
                 obs = cast(dict, stepped)
                 episodes.record(by_teacher, dones, infos)
                 student.num_timesteps += env.num_envs
@@ -291,6 +391,7 @@ def distill(
                 "time_s": round(time.time(), 3),
                 "teacher_mixing": round(mixing, 4),
                 "loss": round(loss, 6),
+                **(_estimate_error(student, buffer, env, teacher_user, rng) if learns_target else {}),
                 **episodes.recent(),
                 "steps_per_s": round((student.num_timesteps - rollout_step) / max(now - rollout_start, 1e-9), 1),
             }
@@ -322,13 +423,14 @@ def _update(
     settings: DistillationSettings,
     rng: np.random.Generator,
 ) -> float:
-    """``updates_per_rollout`` gradient steps of the mean squared error to the teacher's actions; the mean loss."""
+    """``updates_per_rollout`` gradient steps of the mean squared error to the teacher's labels (its actions, or
+    the target it reads); the mean loss."""
     student.policy.set_training_mode(True)
     losses = []
     for _ in range(settings.updates_per_rollout):
-        obs, actions = buffer.sample(min(settings.batch_size, buffer.size), rng)
-        predicted = mean_action(student, cast(dict, env.normalize_obs(obs)), grad=True)
-        loss = nn.functional.mse_loss(predicted, torch.as_tensor(actions))
+        obs, labels = buffer.sample(min(settings.batch_size, buffer.size), rng)
+        predicted = _prediction(student, cast(dict, env.normalize_obs(obs)), settings.learns, grad=True)
+        loss = nn.functional.mse_loss(predicted, torch.as_tensor(labels))
         optimiser.zero_grad()
         loss.backward()
         nn.utils.clip_grad_norm_(student.policy.parameters(), student.max_grad_norm)
@@ -336,6 +438,33 @@ def _update(
         losses.append(loss.item())
     student.policy.set_training_mode(False)
     return float(np.mean(losses))
+
+
+def _prediction(student: PPO, obs: dict[str, np.ndarray], learns: str, grad: bool = False) -> torch.Tensor:
+    """What the student regresses onto the labels: its mean action, or its estimate of the target."""
+    if learns == "actions":
+        return mean_action(student, obs, grad)
+    tensors = cast(dict[str, torch.Tensor], student.policy.obs_to_tensor(obs)[0])
+    with torch.set_grad_enabled(grad):
+        return cast(EstimatedTarget, student.policy.features_extractor).estimate(tensors)
+
+
+def _estimate_error(
+    student: PPO, buffer: StateBuffer, env: VecNormalize, teacher: User, rng: np.random.Generator, count: int = 256
+) -> dict[str, float]:
+    """How far the estimated target centre lies from the true one (cm) on gathered states: median and 90th
+    percentile."""
+    obs, labels = buffer.sample(min(count, buffer.size), rng)
+    estimate = _prediction(student, cast(dict, env.normalize_obs(obs)), "target").numpy()
+    scale = np.ones(3)
+    if teacher.normalization is not None and teacher.normalization.norm_obs:
+        stats = teacher.normalization.obs_rms["target"]
+        scale = np.sqrt(stats.var[:3] + teacher.normalization.epsilon)
+    error_cm = 100 * np.linalg.norm((estimate[:, :3] - labels[:, :3]) * scale, axis=1)
+    return {
+        "target_error_cm": round(float(np.median(error_cm)), 3),
+        "target_error_p90_cm": round(float(np.quantile(error_cm, 0.9)), 3),
+    }
 
 
 def _checkpoint(student: PPO, optimiser: torch.optim.Optimizer, run_dir: Path) -> None:

@@ -125,7 +125,8 @@ def linear_schedule(start: float, end: float) -> Callable[[float], float]:
     return schedule
 
 
-def make_model(config: RunConfig, env: VecEnv, run_dir: Path) -> PPO:
+def make_model(config: RunConfig, env: VecEnv, run_dir: Path, policy_kwargs: dict[str, Any] | None = None) -> PPO:
+    """PPO with the run's settings; ``policy_kwargs`` replace the network the ``ppo`` settings describe."""
     ppo = config.ppo
     return PPO(
         "MultiInputPolicy",
@@ -144,7 +145,8 @@ def make_model(config: RunConfig, env: VecEnv, run_dir: Path) -> PPO:
         seed=config.training.seed,
         device="cpu",
         tensorboard_log=str(run_dir / "tensorboard") if config.training.tensorboard else None,
-        policy_kwargs={
+        policy_kwargs=policy_kwargs
+        or {
             "features_extractor_class": SimUserExtractor,
             "features_extractor_kwargs": {"vector_features": ppo.vector_features, "cnn_features": ppo.cnn_features},
             "net_arch": {"pi": list(ppo.net_arch), "vf": list(ppo.net_arch)},

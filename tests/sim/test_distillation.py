@@ -18,7 +18,7 @@ from sim.config import (
     TrainingSettings,
     load_config,
 )
-from sim.distillation import StateBuffer, _update, distill, mean_action
+from sim.distillation import StateBuffer, _update, distill, mean_action, teacher_action
 from sim.perception import VisionConfig
 from sim.start_user import sha256_file
 from sim.user import SHIPPED_USERS, latest_checkpoint, load_user
@@ -136,3 +136,75 @@ def test_the_student_learns_the_teachers_actions_on_the_gathered_states(tmp_path
     settings = DistillationSettings(updates_per_rollout=60, batch_size=64)
     _update(student, optimiser, buffer, normalization, settings, rng)
     assert loss() < 0.5 * before
+
+
+# -- the decoupled route: the teacher's policy acts on an estimate of the target ---------------------------------
+def test_the_decoupled_student_is_the_teachers_policy_behind_an_estimate_of_the_target(tmp_path):
+    distill(student_config(learns="target", mixing_steps=40), tmp_path, teacher="pointing", threads=1)
+    lines = metrics(tmp_path)
+    assert all(line["target_error_cm"] > 0 and line["target_error_p90_cm"] >= line["target_error_cm"] for line in lines)
+    user, teacher = load_user(tmp_path), load_user("pointing")
+    assert set(user.policy.observation_space.spaces) == {"proprioception", "vision", "stateful"}
+    # The teacher's weights, statistics and noise are kept as they were: only the estimator learnt.
+    ours, theirs = user.policy.policy.state_dict(), teacher.policy.policy.state_dict()
+    for name, value in theirs.items():
+        for prefix in ("features_extractor.", "pi_features_extractor.", "vf_features_extractor."):
+            name = name.replace(prefix, f"{prefix}teacher.", 1) if name.startswith(prefix) else name
+        assert torch.equal(ours[name], value), name
+    for key in ("proprioception", "stateful"):
+        assert np.array_equal(user.normalization.obs_rms[key].mean, teacher.normalization.obs_rms[key].mean)
+    assert not user.normalization.training
+
+    # Given the true target in place of its estimate, the student takes the teacher's action.
+    rng = np.random.default_rng(1)
+    raw = {key: rng.uniform(-0.5, 0.5, size=(4, *box.shape)).astype(np.float32)
+           for key, box in teacher.policy.observation_space.spaces.items()}  # fmt: skip
+    raw["target"][:, 3] = 0.05
+    expected = teacher_action(teacher, raw)
+    extractor = user.policy.policy.features_extractor
+    true_target = torch.as_tensor(teacher.normalization.normalize_obs(raw)["target"])
+    extractor.estimate = lambda observations: true_target
+    seen = {key: raw[key] for key in ("proprioception", "stateful")}
+    seen["vision"] = np.zeros((4, *user.policy.observation_space["vision"].shape), dtype=np.float32)
+    acted = np.clip(mean_action(user.policy, user.normalization.normalize_obs(seen)).numpy(), -1, 1)
+    np.testing.assert_allclose(acted, expected, atol=1e-5)
+
+
+def test_the_decoupled_route_needs_the_teachers_observations_less_the_target(tmp_path):
+    config = student_config(learns="target")
+    touching = dataclasses.replace(config, perception=dataclasses.replace(config.perception, tactile=True))
+    with pytest.raises(ConfigError, match=r"observe what the teacher does less the target, plus the eye"):
+        distill(touching, tmp_path / "run", teacher="pointing", threads=1)
+
+
+def test_the_estimate_of_the_target_learns_on_the_gathered_states(tmp_path):
+    """On a fixed buffer of states whose target is a linear map of the proprioception, the estimate's loss falls."""
+    distill(student_config(total_steps=20, learns="target"), tmp_path, teacher="pointing", threads=1)
+    user = load_user(tmp_path)
+    student, normalization = user.policy, user.normalization
+    space = student.observation_space
+    rng = np.random.default_rng(0)
+    buffer = StateBuffer(space, 4, capacity=256)
+    obs = {key: rng.uniform(-1, 1, size=(256, *box.shape)).astype(np.float32) for key, box in space.spaces.items()}
+    labels = (obs["proprioception"] @ rng.normal(0, 0.3, size=(space["proprioception"].shape[0], 4))).astype(np.float32)
+    buffer.add(obs, labels)
+    extractor = student.policy.features_extractor
+    teacher_before = {k: v.clone() for k, v in extractor.teacher.state_dict().items()}
+
+    def loss() -> float:
+        tensors = student.policy.obs_to_tensor(normalization.normalize_obs(obs))[0]
+        with torch.no_grad():
+            return float(torch.mean((extractor.estimate(tensors) - torch.as_tensor(labels)) ** 2))
+
+    before = loss()
+    optimiser = torch.optim.Adam(extractor.estimator.parameters(), lr=3e-3)
+    _update(
+        student,
+        optimiser,
+        buffer,
+        normalization,
+        DistillationSettings(learns="target", updates_per_rollout=60, batch_size=64),
+        rng,
+    )
+    assert loss() < 0.5 * before
+    assert all(torch.equal(value, teacher_before[key]) for key, value in extractor.teacher.state_dict().items())
