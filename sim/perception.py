@@ -172,7 +172,11 @@ class Vision:
         return spaces.Box(-1.0, 1.0, shape=shape, dtype=np.float32)
 
     def _frame(self, model: mujoco.MjModel, physics: Physics) -> np.ndarray:
-        rgb, depth = self.renderer().render(model, physics.render_data())
+        data = physics.render_data()
+        # The last physics step placed the bodies before it integrated, and the task has moved its mocap bodies
+        # (a new target) since: place everything where it is now, or the eye sees the old target for a step.
+        mujoco.mj_kinematics(model, data)
+        rgb, depth = self.renderer().render(model, data)
         planes: list[np.ndarray] = []
         if rgb is not None:
             planes.extend(rgb[:, :, i].astype(np.float32) / 127.5 - 1.0 for i in self._colour)

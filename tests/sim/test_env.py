@@ -142,6 +142,22 @@ def test_eye_sees_the_target_and_its_depth():
     assert np.abs(moved - image).max() > 1.0
 
 
+def test_the_eye_sees_a_target_where_the_task_has_just_put_it():
+    """After a hit the task puts the next target in place once the step's physics is done; the frame of that
+    same step shows it there (the physics placed the bodies before it integrated, and not the moved target)."""
+    env = SimUserEnv(vision=VisionConfig())
+    env.reset(seed=0)
+    task, state = env.task, env.physics.state
+    state.mocap_pos[task._mocap_id] = task.focus_point + np.array([0.0, 0.3, 0.3])
+    env.physics.forward()
+    assert env._observe()["vision"][0, 40, 60] == pytest.approx(1.0)  # the far background at the centre
+    env.step(np.zeros(26, dtype=np.float32))
+    state.mocap_pos[task._mocap_id] = task.focus_point  # as the task does it: no forward after it
+    depth_m = (env._observe()["vision"][0, 40, 60] + 1) / 2 * 2.0
+    distance = np.linalg.norm(task.focus_point - env.data.cam("eye").xpos)
+    assert distance - task.target_radius_m - 0.003 <= depth_m <= distance
+
+
 def test_a_narrower_eye_with_more_pixels_sees_a_small_target_larger():
     """The same 1 cm target at the centre of view covers many more pixels of a 240 x 160 eye at 40° than of the
     paper's 120 x 80 at 80° (about four times finer each way: twice the pixels, half the angle)."""
