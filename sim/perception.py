@@ -143,6 +143,8 @@ class Vision:
         # The GL context is made at the first frame, so an eye that shares another's never makes its own.
         self._renderer: OffscreenRenderer | None = None
         self._shared_from: Vision | None = None
+        self._placed: mujoco.MjData | None = None
+        """A copy of the state to draw, with the bodies placed where they are now (the env's own stays as is)."""
         self._lag_steps = 0 if config.history_s is None else max(1, round(config.history_s / control_period_s))
         self._frames: deque[np.ndarray] = deque(maxlen=self._lag_steps + 1)
         self._stack = 2 if self._lag_steps else 1
@@ -172,11 +174,14 @@ class Vision:
         return spaces.Box(-1.0, 1.0, shape=shape, dtype=np.float32)
 
     def _frame(self, model: mujoco.MjModel, physics: Physics) -> np.ndarray:
-        data = physics.render_data()
         # The last physics step placed the bodies before it integrated, and the task has moved its mocap bodies
-        # (a new target) since: place everything where it is now, or the eye sees the old target for a step.
-        mujoco.mj_kinematics(model, data)
-        rgb, depth = self.renderer().render(model, data)
+        # (a new target) since: draw a copy with everything placed where it is now, or the eye sees the old
+        # target for a step. The copy leaves the positions the task and the recorders read as they were.
+        if self._placed is None:
+            self._placed = mujoco.MjData(model)
+        mujoco.mj_copyData(self._placed, model, physics.render_data())
+        mujoco.mj_kinematics(model, self._placed)
+        rgb, depth = self.renderer().render(model, self._placed)
         planes: list[np.ndarray] = []
         if rgb is not None:
             planes.extend(rgb[:, :, i].astype(np.float32) / 127.5 - 1.0 for i in self._colour)
