@@ -173,7 +173,8 @@ def _check_decoupled(student_keys: list[str], teacher: User) -> None:
 
 def decoupled_model(config: RunConfig, env: VecNormalize, run_dir: Path, teacher: User) -> PPO:
     """A policy that is the teacher's, weights and all, behind an estimator of the target (untrained) and with
-    the teacher's statistics for the student's vector observations (fixed: the teacher's policy expects them)."""
+    the teacher's statistics for the student's vector observations (the caller keeps them fixed: the teacher's
+    policy expects them)."""
     theirs = teacher.policy.policy_kwargs
     kwargs: dict[str, Any] = {
         "features_extractor_class": EstimatedTarget,
@@ -197,14 +198,7 @@ def decoupled_model(config: RunConfig, env: VecNormalize, run_dir: Path, teacher
     if teacher.normalization is not None and env.norm_obs:
         for key in env.norm_obs_keys or []:
             env.obs_rms[key] = copy.deepcopy(teacher.normalization.obs_rms[key])
-    env.training = False
     return model
-
-
-def teacher_target(teacher: User, obs: dict[str, np.ndarray]) -> np.ndarray:
-    """The target observation the teacher reads, normalised as its policy sees it."""
-    normalized = obs if teacher.normalization is None else teacher.normalization.normalize_obs(obs)
-    return np.asarray(normalized["target"], dtype=np.float32)
 
 
 # -- the gathered states -----------------------------------------------------------------------
@@ -241,9 +235,16 @@ def mean_action(model: PPO, obs: dict[str, np.ndarray], grad: bool = False) -> t
         return cast(torch.distributions.Normal, distribution).mean
 
 
+def teacher_labels(teacher: User, obs: dict[str, np.ndarray], learns: str) -> tuple[np.ndarray, np.ndarray]:
+    """The teacher's actions for its raw observations ``obs``, and the labels the student learns: those actions,
+    or (``learns = "target"``) the target observation normalised as the teacher's policy reads it."""
+    normalized = cast(dict, obs if teacher.normalization is None else teacher.normalization.normalize_obs(obs))
+    actions = np.clip(mean_action(teacher.policy, normalized).numpy(), -1.0, 1.0)
+    return actions, np.asarray(normalized["target"], dtype=np.float32) if learns == "target" else actions
+
+
 def teacher_action(teacher: User, obs: dict[str, np.ndarray]) -> np.ndarray:
-    normalized = obs if teacher.normalization is None else teacher.normalization.normalize_obs(obs)
-    return np.clip(mean_action(teacher.policy, cast(dict, normalized)).numpy(), -1.0, 1.0)
+    return teacher_labels(teacher, obs, "actions")[0]
 
 
 def _mixing(settings: DistillationSettings, step: int) -> float:
@@ -372,8 +373,7 @@ def distill(
             rollout_start, rollout_step = time.perf_counter(), student.num_timesteps
             mixing = _mixing(settings, student.num_timesteps)
             for _ in range(settings.rollout_steps):
-                taught = teacher_action(teacher_user, view.teacher_obs)
-                labels = teacher_target(teacher_user, view.teacher_obs) if learns_target else taught
+                taught, labels = teacher_labels(teacher_user, view.teacher_obs, settings.learns)
                 own = np.clip(mean_action(student, obs).numpy(), -1.0, 1.0)
                 by_teacher = rng.random(env.num_envs) < mixing
                 buffer.add(cast(dict, env.get_original_obs()), labels)
