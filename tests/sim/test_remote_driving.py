@@ -189,15 +189,62 @@ def test_car_follows_the_stick_by_second_order_dynamics():
     assert car_acceleration(-1.0, config) == -config.max_acceleration_m_per_s2  # clipped at full tilt
 
 
+@pytest.mark.parametrize("cap", gamepad.CAPS)
+def test_the_stick_tilts_as_far_as_configured_in_radians(cap):
+    # MjSpec, as MJCF, reads angles in degrees unless told otherwise: the range once compiled to ±0.35°.
+    env = still_env(RemoteDrivingConfig(stick_cap=cap, stick_max_tilt_rad=0.3))
+    np.testing.assert_allclose(env.model.joint("remote_driving/gamepad/tilt").range, [-0.3, 0.3])
+    assert env.task.target_position[2] - env.task._pivot[2] == pytest.approx(gamepad.knob_height_m(cap))
+
+
+def stick_tilt_after_sliding(cap, forward_m, settle_s=0.6):
+    """The stick's tilt after a fingertip-sized sphere, resting on the top of the knob with a light touch (its
+    weight, 0.2 N), is driven ``forward_m`` forward (a stiff position servo along x; free to ride up and down)."""
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False
+    pad = gamepad.get_spec(0.35, 0.05, 5e-4, 2e-5, cap)
+    spec.attach(pad, prefix="pad/", frame=spec.worldbody.add_frame())
+    top = gamepad.knob_height_m(cap) + (gamepad.KNOB_RADIUS_M if cap == "ball" else 0.0)
+    finger = spec.worldbody.add_body(name="finger", pos=[0, 0, top + 0.008])
+    finger.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.008, 0, 0], mass=0.02)
+    finger.add_joint(name="x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
+    finger.add_joint(name="z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
+    spec.add_actuator(target="x", trntype=mujoco.mjtTrn.mjTRN_JOINT, gainprm=[200] + [0] * 9,
+                      biastype=mujoco.mjtBias.mjBIAS_AFFINE, biasprm=[0, -200, -5] + [0] * 7)  # fmt: skip
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    steps = round(settle_s / model.opt.timestep)
+    for i in range(steps):
+        data.ctrl[0] = forward_m * min(1.0, 2 * i / steps)  # glide there over the first half
+        mujoco.mj_step(model, data)
+    return float(data.qpos[model.joint("pad/tilt").qposadr[0]])
+
+
+def test_a_fingertip_resting_in_the_cup_tilts_the_stick_either_way_by_sliding_and_on_the_ball_hardly():
+    max_tilt = 0.35
+    assert stick_tilt_after_sliding("cup", 0.0) == pytest.approx(0.0, abs=1e-3)
+    forward, back = stick_tilt_after_sliding("cup", 0.012), stick_tilt_after_sliding("cup", -0.012)
+    # Measured: ±0.15 rad, 43 % of the stick's travel, for a slide of 1.2 cm either way.
+    assert forward > 0.3 * max_tilt and back < -0.3 * max_tilt
+    # On the ball only friction drags the knob, and the fingertip slides off the top: 0.03 rad (measured).
+    assert abs(stick_tilt_after_sliding("ball", 0.012)) < forward / 2
+
+
 def test_pushing_the_knob_tilts_the_stick_and_pays_the_touch_bonus_once():
     env = still_env(stick_in_front_of_the_resting_finger())
-    obs, _, _, _, info = env.step(np.zeros(26, dtype=np.float32))
-    assert info["touching_stick"] and info["first_touch"] and info["reward_stick_bonus"] == 0.8
-    assert obs["tactile"][0] > 0
-    assert env.task.stick_tilt_rad > 0.02  # pushed forward
-    bonuses = [env.step(np.zeros(26, dtype=np.float32))[4]["reward_stick_bonus"] for _ in range(10)]
-    assert bonuses == [0.0] * 10
-    assert info["reward_stick_touch"] == 0.0  # the paper's reward pays no touch time
+    infos, tilts, touch = [], [], []
+    for _ in range(12):
+        obs, _, _, _, info = env.step(np.zeros(26, dtype=np.float32))
+        infos.append(info)
+        tilts.append(env.task.stick_tilt_rad)
+        touch.append(obs["tactile"][0])
+    # The resting fingertip overlaps the knob: the first step knocks the stick forward, far past a degree
+    # (measured: 0.17 rad), and it springs back.
+    assert tilts[0] > 0.1 and min(tilts) < tilts[0] / 2
+    first = [i for i, info in enumerate(infos) if info["first_touch"]]
+    assert len(first) == 1 and infos[first[0]]["touching_stick"] and touch[first[0]] > 0
+    assert [info["reward_stick_bonus"] for info in infos] == [0.8 if i == first[0] else 0.0 for i in range(12)]
+    assert all(info["reward_stick_touch"] == 0.0 for info in infos)  # the paper's reward pays no touch time
     env.reset(seed=1)
     assert not env.task.touched_stick
 
@@ -251,6 +298,8 @@ def test_config_rejects_nonsense():
         RemoteDrivingConfig(target_length_m=2.0)
     with pytest.raises(ValueError, match="tilt"):
         RemoteDrivingConfig(stick_max_tilt_rad=2.0)
+    with pytest.raises(ValueError, match="unknown stick_cap 'dish'; valid: 'ball', 'cup'"):
+        RemoteDrivingConfig(stick_cap="dish")
 
 
 @pytest.fixture(scope="module")

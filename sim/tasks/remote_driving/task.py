@@ -55,6 +55,10 @@ class RemoteDrivingConfig:
     """...to the right..."""
     stick_offset_up_m: float = bounded(-0.30, at_least=-2, at_most=2)
     """...and up (negative: below the shoulder)."""
+    stick_cap: str = "ball"
+    """The knob's cap: ``"ball"`` (pushed from the side), or ``"cup"``, a shallow cup with a raised rim, as real
+    thumb sticks have, that a fingertip resting in it tilts either way by moving forward or back. The task's knob
+    point (the fingertip term's aim, the target the user perceives) is the ball's centre or the cup's floor."""
     stick_max_tilt_rad: float = bounded(0.35, above=0, at_most=1.5)
     """The stick tilts this far either way (20°); at most 1.5 rad (86°)."""
     stick_stiffness_nm_per_rad: float = bounded(0.05, above=0, at_most=100)
@@ -109,6 +113,8 @@ class RemoteDrivingConfig:
 
     def __post_init__(self) -> None:
         check_bounds(self)
+        if self.stick_cap not in gamepad.CAPS:
+            raise ValueError(f"unknown stick_cap {self.stick_cap!r}; valid: {', '.join(map(repr, gamepad.CAPS))}")
         if self.target_length_m >= self.track_length_m:
             raise ValueError("target_length_m must be shorter than track_length_m")
         if self.track_length_m <= 2 * car_track.CAR_SIZE_M[1]:
@@ -160,7 +166,7 @@ class RemoteDrivingTask:
         self._track_centre = landmarks.shoulder + np.array(
             [c.track_offset_forward_m, -c.track_offset_right_m, c.track_offset_up_m]
         )
-        self.target_position = self._pivot + np.array([0.0, 0.0, gamepad.knob_height_m()])
+        self.target_position = self._pivot + np.array([0.0, 0.0, gamepad.knob_height_m(c.stick_cap)])
         self.target_radius_m = gamepad.KNOB_RADIUS_M
         self.box_position_m = 0.0
         """Centre of the parking box along the track (the user's right positive)."""
@@ -182,7 +188,8 @@ class RemoteDrivingTask:
         c = self.config
         spec = mujoco.MjSpec()
         pad = gamepad.get_spec(
-            c.stick_max_tilt_rad, c.stick_stiffness_nm_per_rad, c.stick_damping_nms_per_rad, c.stick_armature_kgm2
+            c.stick_max_tilt_rad, c.stick_stiffness_nm_per_rad, c.stick_damping_nms_per_rad, c.stick_armature_kgm2,
+            c.stick_cap,
         )
         spec.attach(pad, prefix="gamepad/", frame=spec.worldbody.add_frame(pos=self._pivot))
         track = car_track.get_spec(c.track_length_m, c.target_length_m, c.car_mass_kg, c.drag_per_s)
@@ -219,7 +226,7 @@ class RemoteDrivingTask:
         state.mocap_pos[ids["box_mocap"]] = self.track_point(self.box_position_m)
         self.car_velocity_m_per_s = 0.0
         self.stick_tilt_rad = 0.0
-        self.target_position = self._pivot + np.array([0.0, 0.0, gamepad.knob_height_m()])
+        self.target_position = self._pivot + np.array([0.0, 0.0, gamepad.knob_height_m(c.stick_cap)])
         self.touched_stick = False
         self._car_distance_m = abs(self.car_position_m - self.box_position_m)
         self._time_s = 0.0
