@@ -55,8 +55,8 @@ def test_shipped_choice_reaction_user_presses_the_shown_button(tmp_path):
 @pytest.mark.slow
 def test_shipped_remote_driving_user_parks_cars_that_start_outside_the_box(tmp_path):
     # Measured for these 30 episodes: 10 of the 18 cars that start outside the box parked at the
-    # end, 2.22 s on average to park (50 episodes: 42 %; the same since the stick's range was fixed, when its
-    # tilt was capped at 0.35 degrees). A user that never drives parks none of them.
+    # end, 2.22 s on average to park (2.23 s while the stick's range compiled as ±0.35 degrees). A user that
+    # never drives parks none of them.
     summary = evaluate("remote_driving", tmp_path, episodes=30, rate_hz=20, seed=123)
     assert summary["episodes_started_outside"] == 18
     assert summary["parked_at_end_rate_started_outside"] >= 0.25
