@@ -7,6 +7,7 @@ sample and per evaluation, and a last one with the training's wall time and the 
 
     .venv/bin/python scripts/device_training.py --device panel --steps 1000000
     .venv/bin/python scripts/device_training.py --device keypad --steps 2500000 --log-std-ceiling -1.4 -2.5
+    .venv/bin/python scripts/device_training.py --device keypad --steps 1500000 --wrong-press-penalty 4
 """
 
 from __future__ import annotations
@@ -68,12 +69,16 @@ def main() -> int:
     parser.add_argument("--core", type=int, default=None, help="pin the worker to this core (default: the last)")
     parser.add_argument("--log-std-ceiling", type=float, nargs=2, metavar=("START", "FINAL"), default=None,
                         help="narrow the policy's exploration over the training (ppo.log_std_ceiling)")  # fmt: skip
+    parser.add_argument("--wrong-press-penalty", type=float, default=None,
+                        help="take this from the reward for each press of a wrong button (wrong_press_penalty)")  # fmt: skip
     parser.add_argument("--keep", type=Path, default=None,
                         help="keep the platform's data (database, the trained run) in this new folder")  # fmt: skip
     args = parser.parse_args()
     if args.keep is not None and args.keep.exists():
         parser.error(f"--keep {args.keep}: the folder exists; name a new one")
     mjcf, task_params, episodes = DEVICES[args.device]
+    if args.wrong_press_penalty is not None:
+        task_params = {**task_params, "wrong_press_penalty": args.wrong_press_penalty}
     core = args.core if args.core is not None else sorted(os.sched_getaffinity(0))[-1]
     with tempfile.TemporaryDirectory() as folder:
         data_dir = Path(folder) if args.keep is None else args.keep

@@ -12,6 +12,7 @@ from sim.devices import DeviceRejected, validate_device
 from sim.env import SimUserEnv
 from sim.evaluation import evaluate
 from sim.tasks.device import DeviceTaskConfig
+from sim.tasks.pointing.task import shaped_reward
 from sim.training import train
 from tests.sim import device_models
 
@@ -101,7 +102,11 @@ def test_a_stick_without_limits_or_without_its_second_hinge_is_refused():
 
 
 def _press_step(env, travel_fraction=None, force_n=None, button=0):
-    """One task step with button ``button``'s travel or touch force written in (a scripted fingertip)."""
+    """One task step's events with button ``button``'s travel or touch force written in (a scripted fingertip)."""
+    return _press(env, travel_fraction, force_n, button).events
+
+
+def _press(env, travel_fraction=None, force_n=None, button=0):
     task, state = env.task, env.physics.state
     pushed = task.buttons[button]
     state.qpos[pushed.qpos[0]] = (travel_fraction or 0.0) * pushed.element.range[1]
@@ -109,7 +114,7 @@ def _press_step(env, travel_fraction=None, force_n=None, button=0):
     if force_n is not None:
         state.sensordata[pushed.zone_sensor] = force_n
     fingertip = state.site_xpos[env._fingertip]
-    return task.step(env.model, state, fingertip, env.control_period_s, env.np_random).events
+    return task.step(env.model, state, fingertip, env.control_period_s, env.np_random)
 
 
 @pytest.mark.parametrize("detection", ["travel", "force"])
@@ -130,6 +135,20 @@ def test_a_press_registers_only_past_its_threshold_and_only_for_the_pressed_butt
     events = _press_step(env, button=3, **above)
     assert env.task.buttons[events["pressed_button"]].element.name == "button_3"
     assert events["wrong_press"] and not events["hit"]
+
+
+@pytest.mark.parametrize("penalty", [0.0, 3.0])
+def test_a_wrong_press_costs_the_configured_penalty_and_a_right_one_pays_the_bonus(tmp_path, penalty):
+    env = device_env(tmp_path, device_models.button_panel(), goal="press_sequence", trials_per_episode=2,
+                     sequence=("button_1", "button_2"), wrong_press_penalty=penalty)  # fmt: skip
+    fingertip = env.physics.state.site_xpos[env._fingertip]
+    distance = np.linalg.norm(fingertip - env.task.element_point(env.task.target_element, env.physics.state))
+    wrong = _press(env, travel_fraction=1.0, button=3)
+    assert wrong.events["wrong_press"]
+    assert wrong.reward_terms["device"] == pytest.approx(shaped_reward(float(distance), 10.0) - penalty)
+    _press(env, button=3)  # released
+    right = _press(env, travel_fraction=1.0, button=2)
+    assert right.events["hit"] and right.reward_terms["device"] == 8.0
 
 
 def test_a_slider_reads_its_position_and_a_held_value_succeeds(tmp_path):

@@ -25,6 +25,7 @@ operate (a button's resting face, another element's handle)::
 
     r = hit_bonus                                          on success
         (exp(-distance_scale * d) - 1) / distance_scale    otherwise
+        - wrong_press_penalty                              on a press of the wrong button (ours, 0 by default)
         - value_weight * |value error|                     for set_value and hold_stick, besides
 
 The environment subtracts the effort cost. Stateful information: the trials left in the episode, scaled to
@@ -115,6 +116,10 @@ class DeviceTaskConfig:
     """``set_value`` and ``hold_stick``: how long the value must stay within tolerance."""
     trial_timeout_s: float = bounded(4.0, above=0, at_most=60)
     hit_bonus: float = bounded(8.0, at_least=0, at_most=1000)
+    wrong_press_penalty: float = bounded(0.0, at_least=0, at_most=1000)
+    """``press_sequence`` and ``choice_reaction``: taken from the reward for a press of the wrong button (0: none,
+    as in the paper's choice reaction). Without it a wrong press costs only the bonus missed, and it ends the
+    trial as soon as a right one would: a hurried user loses little by brushing a neighbouring key."""
     distance_scale: float = bounded(10.0, above=0, at_most=1000)
     """Steepness of the shaped reward towards the element (the 10 in eq. 7)."""
     value_weight: float = bounded(1.0, at_least=0, at_most=100)
@@ -484,6 +489,8 @@ class DeviceTask:
         timeout = not (hit or wrong) and self._trial_s >= c.trial_timeout_s - 1e-9
         if hit:
             reward = c.hit_bonus
+        elif wrong:
+            reward -= c.wrong_press_penalty
         events: dict[str, bool | int | float] = {
             "target_index": self.trials_done,
             "target_element": self.target,
