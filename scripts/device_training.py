@@ -70,7 +70,7 @@ def main() -> int:
     parser.add_argument("--log-std-ceiling", type=float, nargs=2, metavar=("START", "FINAL"), default=None,
                         help="narrow the policy's exploration over the training (ppo.log_std_ceiling)")  # fmt: skip
     parser.add_argument("--wrong-press-penalty", type=float, default=None,
-                        help="take this from the reward for each press of a wrong button (wrong_press_penalty)")  # fmt: skip
+                        help="reward taken for each press of a wrong button (wrong_press_penalty)")  # fmt: skip
     parser.add_argument("--keep", type=Path, default=None,
                         help="keep the platform's data (database, the trained run) in this new folder")  # fmt: skip
     args = parser.parse_args()

@@ -188,7 +188,10 @@ class RemoteDrivingTask:
         c = self.config
         spec = mujoco.MjSpec()
         pad = gamepad.get_spec(
-            c.stick_max_tilt_rad, c.stick_stiffness_nm_per_rad, c.stick_damping_nms_per_rad, c.stick_armature_kgm2,
+            c.stick_max_tilt_rad,
+            c.stick_stiffness_nm_per_rad,
+            c.stick_damping_nms_per_rad,
+            c.stick_armature_kgm2,
             c.stick_cap,
         )
         spec.attach(pad, prefix="gamepad/", frame=spec.worldbody.add_frame(pos=self._pivot))
