@@ -9,7 +9,17 @@ two contacts and nothing else.
 
 from __future__ import annotations
 
+import mujoco
+
 DEVICE_GEOM_GROUP = 2
 """Geom group of task objects and devices; the eye camera draws it."""
 CONTACT_TYPE = 2
 CONTACT_AFFINITY = 1
+
+
+def new_spec() -> mujoco.MjSpec:
+    """An empty spec whose angles are radians, as this package's ranges are: MjSpec, like MJCF, reads them in
+    degrees unless told otherwise (the gamepad's ±0.35 rad stick once compiled to ±0.35°)."""
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False
+    return spec

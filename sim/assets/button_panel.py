@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from sim.assets import CONTACT_AFFINITY, CONTACT_TYPE, DEVICE_GEOM_GROUP
+from sim.assets import CONTACT_AFFINITY, CONTACT_TYPE, DEVICE_GEOM_GROUP, new_spec
 
 CAP_HALF_THICKNESS_M = 0.008
 REST_GAP_M = 0.002
@@ -50,7 +50,7 @@ def get_spec(
     screen_up_m: float,
 ) -> mujoco.MjSpec:
     """Buttons at ``lateral_positions_m`` (+y, the user's left, positive) in ``colours_rgba``."""
-    spec = mujoco.MjSpec()
+    spec = new_spec()
     world = spec.worldbody
     half_width = max(abs(y) for y in lateral_positions_m) + button_radius_m + PANEL_MARGIN_M
     bottom = -button_radius_m - PANEL_MARGIN_M

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import mujoco
 
-from sim.assets import DEVICE_GEOM_GROUP
+from sim.assets import DEVICE_GEOM_GROUP, new_spec
 
 TABLE_DEPTH_M = 0.30
 TABLE_THICKNESS_M = 0.03
@@ -38,7 +38,7 @@ def car_travel_m(track_length_m: float) -> float:
 
 
 def get_spec(track_length_m: float, target_length_m: float, car_mass_kg: float, drag_per_s: float) -> mujoco.MjSpec:
-    spec = mujoco.MjSpec()
+    spec = new_spec()
     world = spec.worldbody
     scenery = {"group": DEVICE_GEOM_GROUP, "contype": 0, "conaffinity": 0}
     world.add_geom(

@@ -18,7 +18,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from sim.assets import CONTACT_AFFINITY, CONTACT_TYPE, DEVICE_GEOM_GROUP
+from sim.assets import CONTACT_AFFINITY, CONTACT_TYPE, DEVICE_GEOM_GROUP, new_spec
 
 SHELL_SIZE_M = (0.05, 0.08, 0.015)
 """Half extents (depth, width, height) of the gamepad's shell."""
@@ -65,8 +65,7 @@ def get_spec(
 ) -> mujoco.MjSpec:
     if cap not in CAPS:
         raise ValueError(f"unknown stick cap {cap!r}; valid: {', '.join(map(repr, CAPS))}")
-    spec = mujoco.MjSpec()
-    spec.compiler.degree = False  # the hinge's range is in radians (MjSpec, as MJCF, defaults to degrees)
+    spec = new_spec()
     world = spec.worldbody
     visual = {"group": DEVICE_GEOM_GROUP, "rgba": SHELL_RGBA, "contype": 0, "conaffinity": 0}
     world.add_geom(
