@@ -30,6 +30,8 @@ HEADLINES = {
         "parked_at_end_rate_started_outside",
         "episodes_started_outside",
         "mean_time_to_park_started_outside_s",
+        "started_outside_by_direction.right.parked_at_end_rate",
+        "started_outside_by_direction.left.parked_at_end_rate",
     ],
     "device": ["success_rate", "sequences.success_rate", "mean_operate_time_s"],
 }

@@ -341,6 +341,12 @@ def test_evaluation_writes_every_documented_file(briefly_trained, tmp_path):
     outside = [int(row["parked_at_end"]) for row in rows if row["started_in_box"] == "0"]
     assert saved["episodes_started_outside"] == len(outside)
     assert saved["parked_at_end_rate_started_outside"] == (np.mean(outside) if outside else None)
+    rights = [row for row in rows if row["started_in_box"] == "0" and float(row["car_start_m"]) < float(row["box_m"])]
+    by_direction = saved["started_outside_by_direction"]
+    assert by_direction["right"]["episodes"] == len(rights)
+    assert by_direction["right"]["episodes"] + by_direction["left"]["episodes"] == len(outside)
+    right_parked = [int(row["parked_at_end"]) for row in rights]
+    assert by_direction["right"]["parked_at_end_rate"] == (np.mean(right_parked) if rights else None)
     assert summary["headline"] == saved["headline"]
 
 

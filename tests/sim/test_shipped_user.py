@@ -54,13 +54,17 @@ def test_shipped_choice_reaction_user_presses_the_shown_button(tmp_path):
 
 @pytest.mark.slow
 def test_shipped_remote_driving_user_parks_cars_that_start_outside_the_box(tmp_path):
-    # Measured for these 30 episodes: 10 of the 18 cars that start outside the box parked at the
-    # end, 2.22 s on average to park (2.23 s while the stick's range compiled as ±0.35 degrees). A user that
-    # never drives parks none of them.
+    # Measured for these 30 episodes: all 18 cars that start outside the box parked at the end, the 8 that
+    # drive right (stick pushed forward) and the 10 that drive left (pulled back), 2.79 s on average to park.
+    # The user shipped before it only pulled: 10 of the 18, none driving right. A user that never drives
+    # parks none of them.
     summary = evaluate("remote_driving", tmp_path, episodes=30, rate_hz=20, seed=123)
     assert summary["episodes_started_outside"] == 18
-    assert summary["parked_at_end_rate_started_outside"] >= 0.25
-    assert summary["mean_time_to_park_started_outside_s"] < 5.0
+    assert summary["parked_at_end_rate_started_outside"] >= 0.9
+    by_direction = summary["started_outside_by_direction"]
+    assert by_direction["right"]["parked_at_end_rate"] >= 0.75
+    assert by_direction["left"]["parked_at_end_rate"] >= 0.75
+    assert summary["mean_time_to_park_started_outside_s"] < 3.5
 
 
 #: A grey wall 80 cm square, 30 cm ahead of and 10 cm above the shoulder: between the eye and the target plane.

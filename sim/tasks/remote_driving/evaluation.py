@@ -79,6 +79,17 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
     park_times_outside = [row["time_to_park_s"] for row in outside if row["time_to_park_s"] != ""]
     driven = mean_or_none([row["parked_at_end"] for row in outside])
     mean_park_outside = mean_or_none(park_times_outside)
+    # A car left of the box drives right (the stick pushed forward), one right of it drives left (pulled back).
+    by_direction = {
+        direction: {
+            "episodes": len(chosen),
+            "parked_at_end_rate": mean_or_none([row["parked_at_end"] for row in chosen]),
+        }
+        for direction, chosen in (
+            ("right", [row for row in outside if row["car_start_m"] < row["box_m"]]),
+            ("left", [row for row in outside if row["car_start_m"] > row["box_m"]]),
+        )
+    }
     plot_distances(log, half_box, run.plots_dir)
     mean_park = mean_or_none(park_times)
     summary: dict[str, Any] = {
@@ -90,6 +101,7 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
         "episodes_started_outside": len(outside),
         "parked_at_end_rate_started_outside": driven,
         "mean_time_to_park_started_outside_s": mean_park_outside,
+        "started_outside_by_direction": by_direction,
         "episodes_touching_the_stick": len(touch_times),
         "mean_time_to_touch_s": mean_or_none(touch_times),
         "parked_fraction": parked_fraction,
@@ -105,6 +117,8 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
             "Mean time to park, car started outside the box": (
                 "—" if mean_park_outside is None else f"{mean_park_outside:.2f} s ({len(park_times_outside)} episodes)"
             ),
+            "Parked at the end, car driving right (stick forward)": _share(by_direction["right"]),
+            "Parked at the end, car driving left (stick back)": _share(by_direction["left"]),
             "Time parked": f"{100 * parked_fraction:.1f} %",
             "Episodes touching the stick": str(len(touch_times)),
         },
@@ -114,3 +128,8 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
         ),
     }
     return TaskResults(rows, log, episodes, summary)
+
+
+def _share(figures: dict[str, Any]) -> str:
+    rate = figures["parked_at_end_rate"]
+    return "—" if rate is None else f"{100 * rate:.1f} % of {figures['episodes']} episodes"
