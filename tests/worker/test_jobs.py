@@ -256,10 +256,12 @@ def test_cancel_of_a_queued_and_of_a_running_job(stack: Stack, trained: dict[str
         cancelled_queued = client.post(f"/api/v1/jobs/{waiting['id']}/cancel").json()
         cancelling = client.post(f"/api/v1/jobs/{long['id']}/cancel").json()
         listed = client.get("/api/v1/jobs", params={"status": "cancelling"}).json()["items"]
+        after_listing = client.get(f"/api/v1/jobs/{long['id']}").json()["status"]
     assert cancelled_queued["status"] == "cancelled" and cancelled_queued["finished_at"] is not None
-    # Cancelling until the worker has stopped it, within seconds, recording where it stopped.
+    # Cancelling until the worker has stopped it, within seconds, recording where it stopped. The worker can stop
+    # it between the cancel and the listing (its rollouts here take milliseconds); until then the filter lists it.
     assert cancelling["status"] == "cancelling" and cancelling["finished_at"] is None
-    assert long["id"] in [job["id"] for job in listed]
+    assert long["id"] in [job["id"] for job in listed] or after_listing == "cancelled"
     final = stack.wait_for(stack.alice, long["id"], lambda job: job["status"] != "cancelling", timeout_s=15)
     assert final["status"] == "cancelled" and final["error"] is None and final["finished_at"] is not None
     assert 0 < final["progress"]["steps_done"] < final["progress"]["total_steps"]
