@@ -22,6 +22,10 @@ class ControlConfig:
     """Weight of the neural effort (eq. 3) subtracted from the reward; 0 switches effort off."""
     motor_noise_level: float = bounded(0.0, at_least=0, at_most=1)
     """Standard deviation of signal-dependent noise, relative to each excitation (0: none)."""
+    excitation_change_weight: float = bounded(0.0, at_least=0, at_most=100)
+    """Weight of the sum of squared changes in excitation from one control step to the next, subtracted
+    from the reward (0: none, the paper's). A policy that flips muscles on and off every step makes the
+    hand tremble; this cost makes the steady, smoothly changing command the cheaper one."""
 
     def __post_init__(self) -> None:
         if self.mode not in ("relative", "absolute"):
@@ -47,6 +51,12 @@ def muscle_excitation(action: np.ndarray, activation: np.ndarray, mode: ControlM
 def neural_effort(excitation: np.ndarray) -> float:
     """Eq. (3): the sum of squared excitations."""
     return float(np.dot(excitation, excitation))
+
+
+def excitation_change(excitation: np.ndarray, previous: np.ndarray) -> float:
+    """The sum of squared changes in excitation since the previous control step."""
+    change = excitation - previous
+    return float(np.dot(change, change))
 
 
 def add_motor_noise(excitation: np.ndarray, level: float, rng: np.random.Generator) -> np.ndarray:

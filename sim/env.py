@@ -13,7 +13,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sim.body import FINGERTIP_SITE, INDEPENDENT_JOINTS, MUSCLES, BodyConfig, joint_name, landmarks
-from sim.control import ControlConfig, add_motor_noise, muscle_excitation, neural_effort
+from sim.control import ControlConfig, add_motor_noise, excitation_change, muscle_excitation, neural_effort
 from sim.perception import (
     Perception,
     Proprioception,
@@ -169,6 +169,10 @@ class SimUserEnv(gym.Env):
         actuators = [self.model.actuator(BODY_PREFIX + name).id for name in MUSCLES]
         self._ctrl = np.array(actuators)
         self._act = self.model.actuator_actadr[self._ctrl]
+        # The excitation of the previous control step (the initial activations after a reset), for the
+        # excitation-change cost, and that cost for the current step.
+        self._previous_excitation = np.zeros(len(MUSCLES))
+        self._change_cost = 0.0
         self._fingertip = self.model.site(BODY_PREFIX + FINGERTIP_SITE).id
         self._independent = [self.model.joint(BODY_PREFIX + joint_name(n)) for n in INDEPENDENT_JOINTS]
         self._couplings = self._joint_couplings()
@@ -197,6 +201,7 @@ class SimUserEnv(gym.Env):
             x = state.qpos[independent] - m.qpos0[independent]
             state.qpos[dependent] = m.qpos0[dependent] + np.polynomial.polynomial.polyval(x, poly)
         state.act[self._act] = rng.uniform(0.0, self.initial_activation_max, size=len(self._act))
+        self._previous_excitation = state.act[self._act].copy()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -213,6 +218,10 @@ class SimUserEnv(gym.Env):
         state = self.physics.state
         excitation = muscle_excitation(np.asarray(action, dtype=np.float64), state.act[self._act], self.control.mode)
         effort = neural_effort(excitation)
+        self._change_cost = self.control.excitation_change_weight * excitation_change(
+            excitation, self._previous_excitation
+        )
+        self._previous_excitation = excitation
         state.ctrl[self._ctrl] = add_motor_noise(excitation, self.control.motor_noise_level, self.np_random)
         return effort
 
@@ -221,9 +230,9 @@ class SimUserEnv(gym.Env):
         fingertip = self.physics.state.site_xpos[self._fingertip]
         outcome = self.task.step(self.model, self.physics.state, fingertip, self.control_period_s, self.np_random)
         effort_cost = self.control.effort_weight * effort
-        reward = sum(outcome.reward_terms.values()) - effort_cost
+        reward = sum(outcome.reward_terms.values()) - effort_cost - self._change_cost
         info: dict[str, Any] = {f"reward_{name}": value for name, value in outcome.reward_terms.items()}
-        info.update(effort=effort, effort_cost=effort_cost, **outcome.events)
+        info.update(effort=effort, effort_cost=effort_cost, excitation_change_cost=self._change_cost, **outcome.events)
         return self._observe(), float(reward), outcome.terminated, outcome.truncated, info
 
     def sample_physics(self, callback: Callable[[float], None] | None, interval_s: float = 0.01) -> None:

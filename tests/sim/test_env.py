@@ -90,6 +90,30 @@ def test_reward_is_the_task_terms_minus_the_effort_cost():
     np.testing.assert_allclose(env.data.ctrl, excitation)
 
 
+def test_excitation_change_costs_the_squared_change_since_the_previous_step():
+    env = SimUserEnv(vision=False, control=ControlConfig(effort_weight=0.0, excitation_change_weight=0.1))
+    env.reset(seed=0)
+    start = env.data.act[env._act].copy()
+    action = np.zeros(26, dtype=np.float32)
+    action[:4] = 0.5
+    _, reward, _, _, first = env.step(action)
+    excitation = np.clip(start + action, 0, 1)
+    assert first["excitation_change_cost"] == pytest.approx(0.1 * float((excitation - start) @ (excitation - start)))
+    assert first["excitation_change_cost"] > 0
+    assert reward == pytest.approx(first["reward_pointing"] - first["excitation_change_cost"])
+    # Holding the same excitation costs nothing; relative control holds it with the action that keeps the
+    # activation where the excitation drives it, so repeat the excitation through absolute control instead.
+    absolute = ControlConfig(mode="absolute", effort_weight=0.0, excitation_change_weight=0.1)
+    held = SimUserEnv(vision=False, control=absolute)
+    held.reset(seed=0)
+    steady = np.full(26, 0.2, dtype=np.float32)
+    held.step(steady)
+    _, _, _, _, second = held.step(steady)
+    assert second["excitation_change_cost"] == 0.0
+    _, _, _, _, third = held.step(-steady)
+    assert third["excitation_change_cost"] == pytest.approx(0.1 * 26 * 0.2**2, rel=1e-5)
+
+
 def test_zero_effort_option_costs_nothing():
     env = SimUserEnv(vision=False, control=ControlConfig(effort_weight=0.0))
     env.reset(seed=0)
