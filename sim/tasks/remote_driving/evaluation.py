@@ -111,8 +111,8 @@ def run_episodes(run: EvaluationRun) -> TaskResults:
             "Episodes": str(episodes),
             "Parked at the end": f"{100 * parked_at_end:.1f} %",
             "Mean time to park": "—" if mean_park is None else f"{mean_park:.2f} s ({len(park_times)} episodes)",
-            "Parked at the end, car started outside the box": (
-                "—" if driven is None else f"{100 * driven:.1f} % of {len(outside)} episodes"
+            "Parked at the end, car started outside the box": _share(
+                {"parked_at_end_rate": driven, "episodes": len(outside)}
             ),
             "Mean time to park, car started outside the box": (
                 "—" if mean_park_outside is None else f"{mean_park_outside:.2f} s ({len(park_times_outside)} episodes)"
