@@ -484,12 +484,16 @@ def radius_band_table(
     movement_time_s: npt.ArrayLike,
     trial_time_s: npt.ArrayLike,
     overshoot_m: npt.ArrayLike,
+    dwell_speed_m_per_s: npt.ArrayLike,
 ) -> list[dict[str, Any]]:
     """Per target-radius band (`RADIUS_BANDS_M`) with trials: their count, success rate, mean movement time of the
-    hits, mean trial time, and the hits' mean overshoot (how far past the target's centre, along the path, the
-    fingertip went; NaN where a hit has none measured, as the first of an episode)."""
+    hits, mean trial time, the hits' mean overshoot (how far past the target's centre, along the path, the
+    fingertip went; NaN where a hit has none measured, as the first of an episode) and the hits' mean fingertip
+    speed while they dwelt inside the target (how steadily the hand holds; NaN for a miss)."""
     radius, hits = np.asarray(radius_m, float), np.asarray(hit, bool)
-    movement, trial, overshoot = (np.asarray(values, float) for values in (movement_time_s, trial_time_s, overshoot_m))
+    movement, trial, overshoot, dwell_speed = (
+        np.asarray(values, float) for values in (movement_time_s, trial_time_s, overshoot_m, dwell_speed_m_per_s)
+    )
     table = []
     for low, high in RADIUS_BANDS_M:
         inside = (radius >= low) & (radius < high)
@@ -506,5 +510,6 @@ def radius_band_table(
             "mean_movement_time_s": float(movement[hit_here].mean()) if hit_here.any() else None,
             "mean_trial_time_s": float(trial[inside].mean()),
             "mean_overshoot_m": float(overshoot[measured].mean()) if measured.any() else None,
+            "mean_dwell_speed_m_per_s": float(dwell_speed[hit_here].mean()) if hit_here.any() else None,
         })  # fmt: skip
     return table

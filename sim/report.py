@@ -82,7 +82,8 @@ def headline_figures(summary: dict[str, Any]) -> list[tuple[str, str]]:
                 f"Radii {band['band']}",
                 f"{band['trials']} trials, {_number(100 * band['success_rate'], '%', 1)} hit, movement "
                 f"{_number(band['mean_movement_time_s'], 's')}, trial {_number(band['mean_trial_time_s'], 's')}, "
-                f"overshoot {_number(band['mean_overshoot_m'], 'm', 3)}",
+                f"overshoot {_number(band['mean_overshoot_m'], 'm', 3)}, fingertip speed while dwelling "
+                f"{_number(band.get('mean_dwell_speed_m_per_s'), 'm/s', 3)}",
             )
             for band in summary.get("by_radius_band") or []
         ),

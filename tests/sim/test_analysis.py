@@ -269,6 +269,7 @@ def test_the_radius_band_table_counts_and_averages_each_band():
         movement_time_s=[0.9, 4.0, 0.6, 0.3, 0.5],
         trial_time_s=[1.4, 4.0, 1.1, 0.8, 1.0],
         overshoot_m=[0.002, np.nan, np.nan, 0.01, 0.03],
+        dwell_speed_m_per_s=[0.05, np.nan, 0.2, 0.1, 0.3],
     )
     assert [band["band"] for band in table] == ["under 2 cm", "2-5 cm", "10 cm and over"]
     small, medium, large = table
@@ -276,3 +277,5 @@ def test_the_radius_band_table_counts_and_averages_each_band():
     assert small["mean_trial_time_s"] == pytest.approx(2.7) and small["mean_overshoot_m"] == pytest.approx(0.002)
     assert medium["mean_overshoot_m"] is None and medium["radius_max_m"] == 0.05
     assert large["mean_overshoot_m"] == pytest.approx(0.02) and large["radius_max_m"] is None
+    assert (small["mean_dwell_speed_m_per_s"], medium["mean_dwell_speed_m_per_s"]) == (0.05, 0.2)
+    assert large["mean_dwell_speed_m_per_s"] == pytest.approx(0.2)

@@ -174,6 +174,25 @@ def test_a_hits_movement_time_is_its_trial_time_less_the_dwell(tmp_path):
         assert dwell_s == pytest.approx(0.3 if row["hit"] == "1" else 0.0, abs=1e-9)
         # Holding a 3-4 kg arm up in front of the body takes a few N·m about the shoulder, never none.
         assert 1.0 < float(row["shoulder_torque_nm"]) < 60.0
+    # The dwell speed averages the samples of each hit's dwell, every one of them inside its target.
+    steps = np.load(tmp_path / "trajectories.npz")
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    speeds: dict[str, list[float]] = {}
+    for row in rows:
+        if row["hit"] != "1":
+            continue
+        in_trial = (steps["episode"] == int(row["episode"])) & (steps["trial"] == int(row["trial"]))
+        times = steps["time_s"][in_trial]
+        dwell = times > times[-1] - 0.3 + 1e-6
+        distance = np.linalg.norm(steps["fingertip_m"][in_trial][dwell] - steps["target_m"][in_trial][dwell], axis=1)
+        assert dwell.sum() == 30 and np.all(distance <= steps["target_radius_m"][in_trial][dwell] + 1e-9)
+        speed = np.linalg.norm(steps["fingertip_velocity_m_per_s"][in_trial][dwell], axis=1).mean()
+        radius = float(row["width_m"]) / 2
+        band = next(b for b in summary["by_radius_band"] if b["radius_min_m"] <= radius < (b["radius_max_m"] or np.inf))
+        speeds.setdefault(band["band"], []).append(float(speed))
+    for band in summary["by_radius_band"]:
+        expected = np.mean(speeds[band["band"]]) if band["band"] in speeds else None
+        assert band["mean_dwell_speed_m_per_s"] == pytest.approx(expected)
 
 
 class StopAfter(threading.Event):

@@ -177,11 +177,14 @@ def _analyse(rows: list[dict[str, Any]], recorder: StepRecorder, plot_dir: Path)
     steps = {key: np.asarray(value) for key, value in recorder.steps.items()}
     results["joint_angles_deg"] = analysis.joint_angle_spread(steps["joint_angles_rad"], INDEPENDENT_JOINTS)
     projections, widths, comparisons = [], [], []
-    overshoot = np.full(len(rows), np.nan)
+    overshoot, dwell_speed = np.full(len(rows), np.nan), np.full(len(rows), np.nan)
     for index, row in enumerate(rows):
-        if not row["hit"] or row["trial"] == 0:
+        if not row["hit"]:
             continue
         in_trial = (steps["episode"] == row["episode"]) & (steps["trial"] == row["trial"])
+        dwell_speed[index] = _dwell_speed(steps, in_trial, row)
+        if row["trial"] == 0:
+            continue
         trajectory = analysis.Trajectory(steps["time_s"][in_trial], steps["fingertip_m"][in_trial],
                                          steps["fingertip_velocity_m_per_s"][in_trial])  # fmt: skip
         start = np.array([row["start_x"], row["start_y"], row["start_z"]])
@@ -195,7 +198,12 @@ def _analyse(rows: list[dict[str, Any]], recorder: StepRecorder, plot_dir: Path)
             comparisons.append((row["movement_time_s"], analysis.compare_minimum_jerk(projection, entry)))
     if rows:
         results["by_radius_band"] = analysis.radius_band_table(
-            table.width_m / 2, table.hit, table.movement_time_s, [row["trial_time_s"] for row in rows], overshoot
+            table.width_m / 2,
+            table.hit,
+            table.movement_time_s,
+            [row["trial_time_s"] for row in rows],
+            overshoot,
+            dwell_speed,
         )
     if projections:
         plot_projected_by_width(analysis.mean_projection_by_width(projections, widths), plot_dir)
@@ -211,3 +219,13 @@ def _analyse(rows: list[dict[str, Any]], recorder: StepRecorder, plot_dir: Path)
             "trials": len(comparisons),
         }
     return results
+
+
+def _dwell_speed(steps: dict[str, np.ndarray], in_trial: np.ndarray, row: dict[str, Any]) -> float:
+    """A hit's mean fingertip speed (m/s) over the samples of its dwell: those after the movement time, the
+    trial's last ``trial_time_s - movement_time_s`` seconds (the sample at the movement time itself is the
+    control step before the fingertip entered)."""
+    times = steps["time_s"][in_trial]
+    dwell_after = times[-1] - (row["trial_time_s"] - row["movement_time_s"]) + 1e-6
+    speeds = np.linalg.norm(steps["fingertip_velocity_m_per_s"][in_trial][times > dwell_after], axis=1)
+    return float(speeds.mean())
