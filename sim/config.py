@@ -88,6 +88,11 @@ class PerceptionSettings:
     """The target's position relative to the eye, or to the fingertip (hand and target seen together), or
     both: the eye's first, the fingertip's appended (so that a user trained on the eye's starts from its own
     weights with ``training.init_partial``)."""
+    target_fine_scale_m: float = bounded(0.0, at_least=0, at_most=1)
+    """With ``target``: also observe ``tanh((target - fingertip) / scale)`` on each axis (0: not), the
+    misalignment of fingertip and target judged finely when the two are close, as the eye judges a
+    fingertip over a key; the target's position alone is normalised over the whole reach, so that a
+    centimetre is a twentieth of its spread. Appended last, after what ``target_relative_to`` gives."""
     stateful: bool = True
 
 

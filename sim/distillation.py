@@ -108,6 +108,7 @@ def environment_config(student: RunConfig, teacher: RunConfig) -> RunConfig:
         stateful=ours.stateful or theirs.stateful,
         target=ours.target or theirs.target,
         target_relative_to=theirs.target_relative_to if theirs.target else ours.target_relative_to,
+        target_fine_scale_m=theirs.target_fine_scale_m if theirs.target else ours.target_fine_scale_m,
     )
     return dataclasses.replace(student, perception=perception)
 

@@ -101,6 +101,7 @@ class SimUserEnv(gym.Env):
         tactile: bool | None = None,
         target: bool = False,
         target_relative_to: TargetFrame = "eye",
+        target_fine_scale_m: float = 0.0,
         stateful: bool = True,
         control: ControlConfig = ControlConfig(),
         action_rate_hz: float = 20.0,
@@ -156,7 +157,9 @@ class SimUserEnv(gym.Env):
         if with_tactile:
             self.perceptions.append(Tactile(self.model, BODY_PREFIX))
         if target:
-            self.perceptions.append(TargetPerception(self.model, self.task, target_relative_to, BODY_PREFIX))
+            self.perceptions.append(
+                TargetPerception(self.model, self.task, target_relative_to, BODY_PREFIX, target_fine_scale_m)
+            )
         # A task without stateful information (tracking, remote driving) adds no entry.
         if stateful and self.task.stateful_space().shape != (0,):
             self.perceptions.append(StatefulInformation(self.task))

@@ -244,14 +244,17 @@ class TargetPerception:
     A task whose goal moves or has more to it than one target (tracking: the target's velocity;
     remote driving: the car relative to its parking box) appends ``target_details()``, a vector
     of ``target_details_size`` values. Relative to ``eye_and_fingertip``, the centre relative to the
-    fingertip comes last, after the eye's values.
+    fingertip comes last, after the eye's values. With ``fine_scale_m``, ``tanh((target - fingertip) /
+    fine_scale_m)`` follows on each axis: the fine misalignment of the two when they are close.
     """
 
     key = "target"
     #: The leading values that mean the same for every task: the position and the radius.
     common_size = 4
 
-    def __init__(self, model: mujoco.MjModel, task: object, relative_to: TargetFrame, prefix: str):
+    def __init__(
+        self, model: mujoco.MjModel, task: object, relative_to: TargetFrame, prefix: str, fine_scale_m: float = 0.0
+    ):
         if not hasattr(task, "target_position") or not hasattr(task, "target_radius_m"):
             raise ValueError(f"{type(task).__name__} has no target to perceive; drop the target perception")
         if relative_to not in ("eye", "fingertip", "eye_and_fingertip"):
@@ -261,10 +264,14 @@ class TargetPerception:
         self._task = task
         # The eye hangs from the world body, so its local position is its world position.
         self._eye = model.cam_pos[model.camera(EYE_CAMERA).id].copy()
-        self._fingertip = model.site(prefix + FINGERTIP_SITE).id if relative_to != "eye" else None
+        if fine_scale_m < 0:
+            raise ValueError(f"the target's fine scale must be positive (or 0: none), not {fine_scale_m}")
+        self._fingertip = model.site(prefix + FINGERTIP_SITE).id if relative_to != "eye" or fine_scale_m else None
         self._from_eye = relative_to != "fingertip"
+        self._both = relative_to == "eye_and_fingertip"
+        self._fine_scale_m = fine_scale_m
         self._details = int(getattr(task, "target_details_size", 0))
-        self._size = 4 + self._details + (3 if relative_to == "eye_and_fingertip" else 0)
+        self._size = 4 + self._details + (3 if self._both else 0) + (3 if fine_scale_m else 0)
         self._target_details: Callable[[], np.ndarray] | None = getattr(task, "target_details", None)
 
     def space(self) -> spaces.Box:
@@ -277,12 +284,14 @@ class TargetPerception:
         task = self._task
         out = np.empty(self._size, dtype=np.float32)
         fingertip = physics.state.site_xpos[self._fingertip] if self._fingertip is not None else None
-        out[:3] = task.target_position - (self._eye if self._from_eye or fingertip is None else fingertip)
+        out[:3] = task.target_position - (fingertip if not self._from_eye and fingertip is not None else self._eye)
         out[3] = task.target_radius_m
         if self._details and self._target_details is not None:
             out[4 : 4 + self._details] = self._target_details()
-        if self._from_eye and fingertip is not None:
-            out[4 + self._details :] = task.target_position - fingertip
+        if self._both and fingertip is not None:
+            out[4 + self._details : 7 + self._details] = task.target_position - fingertip
+        if self._fine_scale_m and fingertip is not None:
+            out[-3:] = np.tanh((task.target_position - fingertip) / self._fine_scale_m)
         return out
 
     def close(self) -> None:

@@ -64,6 +64,7 @@ def make_env(config: RunConfig, action_rate_hz: float | None = None, task_params
         tactile=perception.tactile,
         target=perception.target,
         target_relative_to=perception.target_relative_to,
+        target_fine_scale_m=perception.target_fine_scale_m,
         stateful=perception.stateful,
         control=config.control,
         action_rate_hz=action_rate_hz or config.action_rate_hz,
@@ -491,7 +492,9 @@ def train(
         env = _wrap(vec, config)
         model = make_model(config, env, run_dir)
         if config.training.init_from:
-            initialise_from(model, env, config.training.init_from, config.training.init_partial, init_folder)
+            initialise_from(
+                model, env, config.training.init_from, config.training.init_partial, init_folder, task=config.task
+            )
     curriculum = CurriculumCallback(Curriculum(config.curriculum))
     episodes = EpisodeStatsCallback(task_entry(config.task).trial_events)
     stopper = StopCallback(stop or threading.Event())

@@ -26,13 +26,19 @@ CONSTANT_VARIANCE = 1e-6
 
 
 def initialise_from(
-    model: PPO, env: VecNormalize, source: str, partial: bool = False, folder: Path | None = None
+    model: PPO,
+    env: VecNormalize,
+    source: str,
+    partial: bool = False,
+    folder: Path | None = None,
+    task: str | None = None,
 ) -> None:
     """Copy a trained user's policy weights and observation statistics into a fresh model: the user
-    ``source`` names, found in ``folder`` when the caller resolved the name itself."""
+    ``source`` names, found in ``folder`` when the caller resolved the name itself. ``task`` is this run's
+    task: with ``partial``, a user trained on the same one keeps its value function too."""
     user = load_user(folder or source)
     if partial:
-        _transfer(model, env, user, source)
+        _transfer(model, env, user, source, same_task=task == user.config.task)
         return
     for name in ("observation_space", "action_space"):
         theirs, ours = getattr(user.policy, name), getattr(model, name)
@@ -66,9 +72,11 @@ def _vector_layout(policy: Any) -> dict[str, slice]:
     return layout
 
 
-def _transfer(model: PPO, env: VecNormalize, user: User, source: str) -> None:
-    """``init_partial``: start from the policy of a user trained on another task (see
-    :attr:`sim.config.TrainingSettings.init_partial`)."""
+def _transfer(model: PPO, env: VecNormalize, user: User, source: str, same_task: bool = False) -> None:
+    """``init_partial``: start from the policy of a user trained on another task, or on the same task with
+    other observations (see :attr:`sim.config.TrainingSettings.init_partial`). Another task's returns mean
+    something else, so its value function starts afresh; the same task's carries over with its return
+    statistics."""
     theirs_space, ours_space = user.policy.observation_space, model.observation_space
     assert isinstance(theirs_space, spaces.Dict) and isinstance(ours_space, spaces.Dict)
     if user.policy.action_space != model.action_space:
@@ -78,10 +86,8 @@ def _transfer(model: PPO, env: VecNormalize, user: User, source: str) -> None:
     theirs, ours = user.policy.policy.state_dict(), model.policy.state_dict()
     encoder = "features_extractor.vector.0.weight"
     # The encoder's weights are mapped below; pi_ and vf_features_extractor are the same module.
-    reused = [
-        key for key in ours
-        if key != encoder and not key.startswith(("mlp_extractor.value_net", "value_net", "pi_", "vf_"))
-    ]  # fmt: skip
+    value_keys = () if same_task else ("mlp_extractor.value_net", "value_net")
+    reused = [key for key in ours if key != encoder and not key.startswith((*value_keys, "pi_", "vf_"))]
     for key in reused:
         if key not in theirs or theirs[key].shape != ours[key].shape:
             raise ConfigError(
@@ -111,3 +117,5 @@ def _transfer(model: PPO, env: VecNormalize, user: User, source: str) -> None:
     model.policy.load_state_dict(state, strict=False)
     if fresh_stats is not None:
         env.obs_rms = fresh_stats
+    if same_task and user.normalization is not None and env.norm_reward:
+        env.ret_rms = copy.deepcopy(user.normalization.ret_rms)
