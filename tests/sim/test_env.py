@@ -267,6 +267,23 @@ def test_target_perception_reports_the_target_offset_and_radius(relative_to):
     np.testing.assert_allclose(obs["target"][:3], env.task.target_position - origin, atol=1e-6)
 
 
+def test_the_fine_view_of_the_target_resolves_the_last_centimetres_and_saturates_beyond():
+    env = SimUserEnv(vision=False, target=True, target_relative_to="eye", target_fine_scale_m=0.015)
+    obs, _ = env.reset(seed=2)
+    assert obs["target"].shape == (7,)
+    offset = env.task.target_position - env.data.site_xpos[env._fingertip]
+    np.testing.assert_allclose(obs["target"][4:], np.tanh(offset / 0.015), atol=1e-6)
+    np.testing.assert_allclose(obs["target"][:3], env.task.target_position - env.data.cam("eye").xpos, atol=1e-6)
+    # The target moved onto the fingertip but for a few millimetres: the fine view reads them, sign and size.
+    near = env.data.site_xpos[env._fingertip] + np.array([0.004, -0.002, 0.0])
+    env.task.target_position = near
+    fine = env.perceptions[-2].observe(env.model, env.physics)[4:]
+    np.testing.assert_allclose(fine, np.tanh(np.array([0.004, -0.002, 0.0]) / 0.015), atol=1e-6)
+    assert 0.2 < fine[0] < 0.3 and -0.15 < fine[1] < -0.1
+    with pytest.raises(ValueError, match="fine scale must be positive"):
+        SimUserEnv(vision=False, target=True, target_fine_scale_m=-0.01)
+
+
 def test_target_perception_from_eye_and_fingertip_appends_the_fingertips_offset():
     env = SimUserEnv(vision=False, target=True, target_relative_to="eye_and_fingertip")
     eye_only = SimUserEnv(vision=False, target=True, target_relative_to="eye")

@@ -211,6 +211,26 @@ def test_init_partial_reuses_a_reaching_user_for_another_task(tmp_path):
     env.close()
 
 
+def test_init_partial_on_the_same_task_keeps_the_value_function_and_acts_as_before(tmp_path):
+    source, run = tmp_path / "eye", tmp_path / "fine"
+    train(_tiny("pointing", PerceptionSettings(target=True)), source)
+    finer = PerceptionSettings(target=True, target_fine_scale_m=0.015)
+    train(_tiny("pointing", finer, total_steps=0, init_from=str(source), init_partial=True), run)
+    theirs, ours = load_user(str(source)), load_user(str(run))
+    mine, original = ours.policy.policy.state_dict(), theirs.policy.policy.state_dict()
+    for name in ("value_net.weight", "mlp_extractor.value_net.0.weight", "action_net.weight"):
+        assert torch.equal(mine[name], original[name]), name
+    np.testing.assert_array_equal(ours.normalization.ret_rms.var, theirs.normalization.ret_rms.var)
+    env = make_env(ours.config)
+    obs, _ = env.reset(seed=4)
+    assert obs["target"].shape == (7,)
+    old_obs = {**obs, "target": obs["target"][:4]}
+    act_theirs, _ = theirs.policy.predict(theirs.normalization.normalize_obs(old_obs), deterministic=True)
+    act_ours, _ = ours.policy.predict(ours.normalization.normalize_obs(obs), deterministic=True)
+    np.testing.assert_allclose(act_ours, act_theirs, atol=1e-5)
+    env.close()
+
+
 def test_init_partial_needs_init_from():
     with pytest.raises(ConfigError, match=r"init_partial needs training\.init_from"):
         _tiny("pointing", PerceptionSettings(), init_partial=True)
