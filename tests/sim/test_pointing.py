@@ -107,6 +107,28 @@ def test_targets_lie_in_the_plane_and_keep_their_distance():
     assert close < 20
 
 
+def test_targets_out_of_reach_are_drawn_again():
+    shoulder = landmarks().shoulder
+    env = SimUserEnv(vision=False)
+    rng = np.random.default_rng(3)
+    volume = {"plane_offset_forward_m": 0.5, "plane_depth_m": 0.3, "target_radius_min_m": 0.01}
+    unlimited = PointingTask(PointingConfig(**volume), landmarks())
+    limited = PointingTask(PointingConfig(**volume, max_reach_m=0.65), landmarks())
+    reaches = {}
+    for name, task in (("unlimited", unlimited), ("limited", limited)):
+        reaches[name] = []
+        for _ in range(1000):
+            task._spawn(env.model, env.physics.state, rng, previous=None)
+            reaches[name].append(np.linalg.norm(task.target_position - shoulder))
+    # About a fifth of that box lies beyond 0.65 m; with the limit, none of it, and the rest of it still covered.
+    assert 0.12 < np.mean(np.array(reaches["unlimited"]) > 0.65) < 0.3
+    assert max(reaches["limited"]) <= 0.65 + 1e-9 and min(reaches["limited"]) < 0.4
+    # A volume wholly out of reach: the last draw is brought in to the limit, along its line to the shoulder.
+    far = PointingTask(PointingConfig(plane_offset_forward_m=1.5, max_reach_m=0.65), landmarks())
+    far._spawn(env.model, env.physics.state, rng, previous=None)
+    assert np.linalg.norm(far.target_position - shoulder) == pytest.approx(0.65)
+
+
 class CountingRng:
     def __init__(self):
         self.rng = np.random.default_rng(0)

@@ -37,6 +37,8 @@ TARGET_GEOM_GROUP = 2
 DEVICE_PREFIX = "device/"
 """Prefix of the device's names inside the task (so ``pointing/device/<name>`` in the scene)."""
 TARGET_SITE_PREFIX = "target"
+REACH_TRIES = 100
+"""Draws of a random target's position before one out of reach is brought within ``max_reach_m``."""
 """Sites whose names start with this are a device's targets unless ``target_sites`` names them."""
 
 
@@ -64,6 +66,10 @@ class PointingConfig:
     """Targets lie up to half this in front of or behind the plane (0: on it, the paper's task). A
     training curriculum uses it so that the user learns to bend its elbow: on the paper's plane,
     most targets are within reach of the straight arm."""
+    max_reach_m: float = bounded(0.0, at_least=0, at_most=3)
+    """Random targets whose centre lies farther than this from the shoulder are drawn again (0: no limit, the
+    paper's). The straight arm reaches about 0.72 m forward, and the far corners of a 30 cm deep volume with
+    the paper's plane lie 0.8 m away: a 1 cm target there is out of reach, a 10 cm one only at its edge."""
     target_radius_min_m: float = bounded(0.05, above=0, at_most=0.5)
     target_radius_max_m: float = bounded(0.15, above=0, at_most=0.5)
     target_radius_distribution: Literal["uniform", "log_uniform"] = "uniform"
@@ -275,10 +281,16 @@ class PointingTask:
 
     def _sample_position(self, rng: np.random.Generator) -> np.ndarray:
         c = self.config
-        lateral = rng.uniform(-c.plane_width_m / 2, c.plane_width_m / 2)
-        vertical = rng.uniform(-c.plane_height_m / 2, c.plane_height_m / 2)
-        forward = rng.uniform(-c.plane_depth_m / 2, c.plane_depth_m / 2) if c.plane_depth_m else 0.0
-        return self._plane_centre + np.array([forward, lateral, vertical])
+        for _ in range(REACH_TRIES):
+            lateral = rng.uniform(-c.plane_width_m / 2, c.plane_width_m / 2)
+            vertical = rng.uniform(-c.plane_height_m / 2, c.plane_height_m / 2)
+            forward = rng.uniform(-c.plane_depth_m / 2, c.plane_depth_m / 2) if c.plane_depth_m else 0.0
+            position = self._plane_centre + np.array([forward, lateral, vertical])
+            reach = float(np.linalg.norm(position - self._shoulder))
+            if not c.max_reach_m or reach <= c.max_reach_m:
+                return position
+        # A volume almost wholly out of reach: bring the last draw in along its line to the shoulder.
+        return self._shoulder + (position - self._shoulder) * (c.max_reach_m / reach)
 
     def step(
         self, model: mujoco.MjModel, state: SimState, fingertip: np.ndarray, dt_s: float, rng: np.random.Generator
