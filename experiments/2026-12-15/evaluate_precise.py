@@ -3,7 +3,7 @@ here, the issue's range: 1-15 cm log-uniform radii 35-65 cm in front of the shou
 (5-15 cm on its plane), at the rate the user was trained at.
 
     .venv/bin/python experiments/2026-12-15/evaluate_precise.py USER [--seeds 1000 2000 3000 4000 5000]
-        [--episodes 100] [--task own|paper|iso] [--out DIR]
+        [--episodes 100] [--task own|paper|iso] [--out DIR] [--max-reach-m M]
 
 Prints one JSON line per seed (success overall and by radius band, Fitts a, b, R², peak velocity by width,
 throughput) and a last line with the mean and range of each over the seeds. The seeds are not the ones a test
@@ -57,8 +57,11 @@ def main() -> int:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--task", choices=["own", "paper", "iso"], default="own")
     parser.add_argument("--out", help="keep each seed's results under this folder")
+    parser.add_argument("--max-reach-m", type=float, help="draw random targets no farther than this from the shoulder")
     args = parser.parse_args()
     params, variant = {"own": ({}, None), "paper": (PAPER, "random"), "iso": (ISO_U1, "iso")}[args.task]
+    if args.max_reach_m is not None:
+        params = {**params, "max_reach_m": args.max_reach_m}
     rows = []
     with tempfile.TemporaryDirectory() as scratch:
         for seed in args.seeds:
