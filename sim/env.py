@@ -221,10 +221,11 @@ class SimUserEnv(gym.Env):
         state = self.physics.state
         excitation = muscle_excitation(np.asarray(action, dtype=np.float64), state.act[self._act], self.control.mode)
         effort = neural_effort(excitation)
-        self._change_cost = self.control.excitation_change_weight * excitation_change(
-            excitation, self._previous_excitation
-        )
-        self._previous_excitation = excitation
+        if self.control.excitation_change_weight:  # off by default: no work in the common step
+            self._change_cost = self.control.excitation_change_weight * excitation_change(
+                excitation, self._previous_excitation
+            )
+            self._previous_excitation = excitation
         state.ctrl[self._ctrl] = add_motor_noise(excitation, self.control.motor_noise_level, self.np_random)
         return effort
 

@@ -284,7 +284,7 @@ class TargetPerception:
         task = self._task
         out = np.empty(self._size, dtype=np.float32)
         fingertip = physics.state.site_xpos[self._fingertip] if self._fingertip is not None else None
-        out[:3] = task.target_position - (fingertip if not self._from_eye and fingertip is not None else self._eye)
+        out[:3] = task.target_position - (self._eye if self._from_eye or fingertip is None else fingertip)
         out[3] = task.target_radius_m
         if self._details and self._target_details is not None:
             out[4 : 4 + self._details] = self._target_details()

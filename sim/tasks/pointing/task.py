@@ -37,9 +37,9 @@ TARGET_GEOM_GROUP = 2
 DEVICE_PREFIX = "device/"
 """Prefix of the device's names inside the task (so ``pointing/device/<name>`` in the scene)."""
 TARGET_SITE_PREFIX = "target"
+"""Sites whose names start with this are a device's targets unless ``target_sites`` names them."""
 REACH_TRIES = 100
 """Draws of a random target's position before one out of reach is brought within ``max_reach_m``."""
-"""Sites whose names start with this are a device's targets unless ``target_sites`` names them."""
 
 
 @dataclass(frozen=True)
