@@ -126,6 +126,14 @@ class PPOSettings:
     (by the training's step count, so a resumed run continues the same schedule). PPO leaves the noise where
     the gradient puts it, and a noise too large to stay inside a 1 cm target teaches the mean nothing about
     staying there."""
+    bound_mean_actions: bool = False
+    """Keep every mean action where the env does not clip it (false: SB3's PPO). A mean beyond the clip
+    samples the same action whatever the noise, so PPO's gradient for it vanishes and the muscle stays fully
+    on or off for good: precise3 had a quarter of its mean actions more than three noise deviations beyond
+    [-1, 1], and half its muscles at full activation. After each PPO update, a pass of gradient steps over
+    the rollout on the squared excess beyond the clip brings them back, where the noise and the reward
+    (its effort cost too) reach them again. Under relative control the clip begins at 1 - activation above
+    and -activation below, read from the proprioception."""
     net_arch: tuple[int, ...] = bounded((256, 256), at_least=1, at_most=4096)
     """Hidden layers (LeakyReLU) after the encoders, for policy and value alike; each 1 to 4096 wide."""
     vector_features: int = bounded(128, at_least=1, at_most=4096)

@@ -50,6 +50,8 @@ class Proprioception:
 
     key = "proprioception"
     size = 3 * len(INDEPENDENT_JOINTS) + len(MUSCLES) + 3
+    ACTIVATIONS = (3 * len(INDEPENDENT_JOINTS), 3 * len(INDEPENDENT_JOINTS) + len(MUSCLES))
+    """Columns [start, stop) of the activations."""
 
     def __init__(self, model: mujoco.MjModel, landmarks: BodyLandmarks, config: ProprioceptionConfig, prefix: str):
         joints = [model.joint(prefix + joint_name(name)) for name in INDEPENDENT_JOINTS]

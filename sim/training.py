@@ -42,6 +42,7 @@ from torch import nn
 
 from sim.config import ConfigError, RunConfig, dump_config
 from sim.env import SimUserEnv
+from sim.perception import Proprioception
 from sim.files import write_atomic
 from sim.start_user import resolve_start_user
 from sim.tasks import task_entry
@@ -126,10 +127,74 @@ def linear_schedule(start: float, end: float) -> Callable[[float], float]:
     return schedule
 
 
+class BoundedPPO(PPO):
+    """SB3's PPO followed, after each update, by a pass over the rollout that pulls every mean action the env
+    would clip back to where the clip begins (``ppo.bound_mean_actions``).
+
+    Actions are clipped to [-1, 1]; under relative control (eq. 2) the excitation, activation + action, is
+    clipped to [0, 1] as well, so a muscle at activation a is held by any action in [1 - a, 1] once it is
+    on: the bound there is 1 - a (and -a below), read from the activations the state's proprioception
+    holds (``activation_columns``; none: [-1, 1]).
+
+    The pass has an Adam optimiser of its own at PPO's current learning rate: PPO's gradient for a clipped
+    action is pure noise (the reward does not depend on where beyond the clip the sample fell), large when
+    the noise is small, and in PPO's moment estimates it would drown the pull."""
+
+    def __init__(self, *args: Any, activation_columns: tuple[int, int] | None = None, **kwargs: Any):
+        self.activation_columns = activation_columns
+        self.beyond_bound: float | None = None
+        """Share of the last rollout's mean actions beyond their bound, before its pass: for the metrics log."""
+        self._bound_optimizer: torch.optim.Optimizer | None = None
+        super().__init__(*args, **kwargs)
+
+    def _excluded_save_params(self) -> list[str]:
+        # A checkpoint keeps PPO's optimiser; this one's moments start again on resume.
+        return [*super()._excluded_save_params(), "_bound_optimizer"]
+
+    def action_bounds(self, observations: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        """Per state and action, where the env's clipping begins below and above."""
+        if self.activation_columns is None:
+            return torch.tensor(-1.0), torch.tensor(1.0)
+        obs = {key: value.cpu().numpy() for key, value in observations.items()}
+        normalization = self.get_vec_normalize_env()
+        raw = cast(dict, normalization.unnormalize_obs(obs) if normalization is not None else obs)
+        start, stop = self.activation_columns
+        activation = (torch.as_tensor(raw[Proprioception.key][:, start:stop]) + 1.0) / 2.0
+        return torch.clamp(-activation, min=-1.0), torch.clamp(1.0 - activation, max=1.0)
+
+    def train(self) -> None:
+        super().train()
+        if self._bound_optimizer is None:
+            self._bound_optimizer = torch.optim.Adam(self.policy.parameters())
+        for group in self._bound_optimizer.param_groups:
+            group["lr"] = self.lr_schedule(self._current_progress_remaining)
+        beyond = []
+        for batch in self.rollout_buffer.get(self.batch_size):
+            low, high = self.action_bounds(batch.observations)
+            mean = cast(torch.distributions.Normal, self.policy.get_distribution(batch.observations).distribution).mean
+            excess = torch.relu(mean - high) + torch.relu(low - mean)
+            beyond.append(float((excess > 0).float().mean()))
+            self._bound_optimizer.zero_grad()
+            excess.square().sum(dim=1).mean().backward()
+            self._bound_optimizer.step()
+        self.beyond_bound = float(np.mean(beyond))
+
+
+def model_class(config: RunConfig) -> type[PPO]:
+    return BoundedPPO if config.ppo.bound_mean_actions else PPO
+
+
+def _bound_settings(config: RunConfig) -> dict[str, Any]:
+    if not config.ppo.bound_mean_actions:
+        return {}
+    relative = config.control.mode == "relative" and config.perception.proprioception
+    return {"activation_columns": Proprioception.ACTIVATIONS if relative else None}
+
+
 def make_model(config: RunConfig, env: VecEnv, run_dir: Path, policy_kwargs: dict[str, Any] | None = None) -> PPO:
     """PPO with the run's settings; ``policy_kwargs`` replace the network the ``ppo`` settings describe."""
     ppo = config.ppo
-    return PPO(
+    return model_class(config)(
         "MultiInputPolicy",
         env,
         learning_rate=linear_schedule(ppo.learning_rate, ppo.learning_rate_final),
@@ -154,6 +219,7 @@ def make_model(config: RunConfig, env: VecEnv, run_dir: Path, policy_kwargs: dic
             "activation_fn": nn.LeakyReLU,
             "log_std_init": ppo.log_std_init,
         },
+        **_bound_settings(config),
     )
 
 
@@ -335,6 +401,9 @@ class MetricsCallback(BaseCallback):
         if self.exploration.applied is not None:
             metrics["log_std_ceiling"] = round(self.exploration.applied, 4)
             metrics["log_std_mean"] = round(float(cast(torch.Tensor, self.model.policy.log_std).detach().mean()), 4)
+        beyond_bound = getattr(self.model, "beyond_bound", None)
+        if beyond_bound is not None:
+            metrics["mean_actions_beyond_bound"] = round(beyond_bound, 4)
         with open(self.path, "a") as log:
             log.write(json.dumps(metrics) + "\n")
         # The last rollout may overshoot total_steps (whole rollouts only): nothing is left then.
@@ -487,7 +556,7 @@ def train(
             if normalization_path.exists()
             else _wrap(vec, config)
         )
-        model = PPO.load(path, env=env, device="cpu")
+        model = model_class(config).load(path, env=env, device="cpu")
     else:
         env = _wrap(vec, config)
         model = make_model(config, env, run_dir)

@@ -12,7 +12,17 @@ from stable_baselines3 import PPO
 
 from sim.config import ConfigError, CurriculumPoint, PerceptionSettings, PPOSettings, RunConfig, TrainingSettings
 from sim.tasks.base import TrialEvents
-from sim.training import Curriculum, EpisodeStatsCallback, make_env, train
+from sim.distillation import mean_action
+from sim.training import (
+    BoundedPPO,
+    Curriculum,
+    EpisodeStatsCallback,
+    _wrap,
+    make_env,
+    make_model,
+    make_vec_env,
+    train,
+)
 from sim.user import latest_checkpoint, load_user
 
 ROLLOUT = 2 * 64  # n_envs * n_steps below
@@ -271,3 +281,77 @@ def test_the_exploration_ceiling_falls_with_the_steps_and_caps_every_actions_noi
 def test_the_exploration_ceiling_takes_two_numbers():
     with pytest.raises(ConfigError, match=r"ppo.log_std_ceiling takes \[start, final\]"):
         PPOSettings(log_std_ceiling=(-1.0,))
+
+
+def _saturated_model(config: RunConfig, tmp_path):
+    """A model whose every mean action starts at 1.5, ten noise deviations beyond the bound the env clips to."""
+    env = _wrap(make_vec_env(config, threads=1), config)
+    model = make_model(config, env, tmp_path)
+    with torch.no_grad():
+        model.policy.action_net.weight.zero_()
+        model.policy.action_net.bias.fill_(1.5)
+    return model
+
+
+def _mean_excess(model: PPO, obs: dict) -> float:
+    """How far the mean actions lie beyond where relative control (eq. 2) clips them, on average."""
+    means = mean_action(model, obs).numpy()
+    raw = model.get_vec_normalize_env().unnormalize_obs(obs)
+    activation = (raw["proprioception"][:, 15:41] + 1) / 2  # after 5 angles, 5 velocities, 5 accelerations
+    high, low = np.minimum(1.0, 1.0 - activation), np.maximum(-1.0, -activation)
+    return float((np.maximum(means - high, 0.0) + np.maximum(low - means, 0.0)).mean())
+
+
+def test_the_bound_loss_brings_saturated_mean_actions_back_inside_the_action_space(tmp_path):
+    ppo = dataclasses.replace(
+        tiny_config().ppo, batch_size=32, log_std_init=-3.0, learning_rate=3e-3, learning_rate_final=3e-3
+    )
+    plain = dataclasses.replace(tiny_config(total_steps=16 * ROLLOUT), ppo=ppo)
+    bounded = dataclasses.replace(plain, ppo=dataclasses.replace(ppo, bound_mean_actions=True))
+    excess = {}
+    for name, config in (("plain", plain), ("bounded", bounded)):
+        model = _saturated_model(config, tmp_path / name)
+        assert isinstance(model, BoundedPPO) == (name == "bounded")
+        model.learn(config.training.total_steps)
+        # On the states of its last rollout (flattened by the update: one a row), which the pass acted on.
+        excess[name] = _mean_excess(model, dict(model.rollout_buffer.observations))
+    # Every muscle went fully on and stays so whatever the noise: PPO alone leaves the means where they
+    # were (1.5, the clip at 0 once a muscle is fully on), the pass after each update pulls them in.
+    assert excess["plain"] > 1.0
+    assert excess["bounded"] < 0.3, excess
+    assert model.beyond_bound < 0.9
+
+
+def test_a_bounded_run_logs_its_share_beyond_the_bound_and_resumes_bounded(tmp_path):
+    config = tiny_config(total_steps=3 * ROLLOUT)
+    config = dataclasses.replace(config, ppo=dataclasses.replace(config.ppo, bound_mean_actions=True))
+    stop = threading.Event()
+    train(config, tmp_path, hooks=[lambda p: stop.set() if p.steps_done >= 2 * ROLLOUT else None], stop=stop)
+    step, path = latest_checkpoint(tmp_path)
+    assert list(BoundedPPO.load(path, device="cpu").activation_columns) == [15, 41]
+    result = train(config, tmp_path, resume=True)
+    lines = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    # The share is measured in the update that follows a rollout, so the first line has none.
+    assert "mean_actions_beyond_bound" not in lines[0]
+    assert all(0.0 <= line["mean_actions_beyond_bound"] <= 1.0 for line in lines[1:])
+    assert list(PPO.load(result.policy, device="cpu").activation_columns) == [15, 41]
+
+
+def test_the_bound_of_a_mean_action_is_where_relative_control_clips_the_excitation(tmp_path):
+    config = dataclasses.replace(tiny_config(), ppo=dataclasses.replace(tiny_config().ppo, bound_mean_actions=True))
+    model = make_model(config, _wrap(make_vec_env(config, threads=1), config), tmp_path)
+    proprioception = np.zeros((2, 44), dtype=np.float32)
+    proprioception[0, 15:41] = -1.0  # every muscle at rest (activations are observed as 2a - 1)
+    proprioception[1, 15:41] = 0.5  # every muscle at 0.75
+    model.get_vec_normalize_env().training = False
+    spaces_ = model.observation_space.spaces
+    raw = {key: np.zeros((2, *space.shape), dtype=np.float32) for key, space in spaces_.items()}
+    obs = model.get_vec_normalize_env().normalize_obs({**raw, "proprioception": proprioception})
+    low, high = model.action_bounds({key: torch.as_tensor(value) for key, value in obs.items()})
+    # At rest any action below 0 excites nothing and up to 1 excites fully; at 0.75, -0.75 and +0.25.
+    assert low.numpy() == pytest.approx(np.repeat([[0.0], [-0.75]], 26, axis=1), abs=1e-4)
+    assert high.numpy() == pytest.approx(np.repeat([[1.0], [0.25]], 26, axis=1), abs=1e-4)
+    absolute = dataclasses.replace(config, control=dataclasses.replace(config.control, mode="absolute"))
+    model = make_model(absolute, _wrap(make_vec_env(absolute, threads=1), absolute), tmp_path)
+    assert model.activation_columns is None
+    assert [float(bound) for bound in model.action_bounds(obs)] == [-1.0, 1.0]
