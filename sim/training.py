@@ -42,8 +42,8 @@ from torch import nn
 
 from sim.config import ConfigError, RunConfig, dump_config
 from sim.env import SimUserEnv
-from sim.perception import Proprioception
 from sim.files import write_atomic
+from sim.perception import Proprioception
 from sim.start_user import resolve_start_user
 from sim.tasks import task_entry
 from sim.tasks.base import EpisodeTrials, TrialEvents
@@ -136,9 +136,12 @@ class BoundedPPO(PPO):
     on: the bound there is 1 - a (and -a below), read from the activations the state's proprioception
     holds (``activation_columns``; none: [-1, 1]).
 
-    The pass has an Adam optimiser of its own at PPO's current learning rate: PPO's gradient for a clipped
-    action is pure noise (the reward does not depend on where beyond the clip the sample fell), large when
-    the noise is small, and in PPO's moment estimates it would drown the pull."""
+    The pass moves only the policy's own layers (``mlp_extractor.policy_net``, ``action_net``), not the
+    encoder it shares with the value function, with an Adam optimiser of its own at PPO's current learning
+    rate: PPO's gradient for a clipped action is pure noise (the reward does not depend on where beyond the
+    clip the sample fell), large when the noise is small, and in PPO's moment estimates it would drown the
+    pull. (A first version that moved the shared encoder as well took precise3's training success from
+    65 % to 0 within 60 k steps.)"""
 
     def __init__(self, *args: Any, activation_columns: tuple[int, int] | None = None, **kwargs: Any):
         self.activation_columns = activation_columns
@@ -165,13 +168,17 @@ class BoundedPPO(PPO):
     def train(self) -> None:
         super().train()
         if self._bound_optimizer is None:
-            self._bound_optimizer = torch.optim.Adam(self.policy.parameters())
+            own = itertools.chain(
+                self.policy.mlp_extractor.policy_net.parameters(), self.policy.action_net.parameters()
+            )
+            self._bound_optimizer = torch.optim.Adam(own)
         for group in self._bound_optimizer.param_groups:
             group["lr"] = self.lr_schedule(self._current_progress_remaining)
         beyond = []
         for batch in self.rollout_buffer.get(self.batch_size):
-            low, high = self.action_bounds(batch.observations)
-            mean = cast(torch.distributions.Normal, self.policy.get_distribution(batch.observations).distribution).mean
+            observations = cast(dict[str, torch.Tensor], batch.observations)  # a Dict observation space
+            low, high = self.action_bounds(observations)
+            mean = cast(torch.distributions.Normal, self.policy.get_distribution(observations).distribution).mean
             excess = torch.relu(mean - high) + torch.relu(low - mean)
             beyond.append(float((excess > 0).float().mean()))
             self._bound_optimizer.zero_grad()

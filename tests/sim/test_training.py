@@ -11,8 +11,8 @@ import torch
 from stable_baselines3 import PPO
 
 from sim.config import ConfigError, CurriculumPoint, PerceptionSettings, PPOSettings, RunConfig, TrainingSettings
-from sim.tasks.base import TrialEvents
 from sim.distillation import mean_action
+from sim.tasks.base import TrialEvents
 from sim.training import (
     BoundedPPO,
     Curriculum,
@@ -327,7 +327,7 @@ def test_a_bounded_run_logs_its_share_beyond_the_bound_and_resumes_bounded(tmp_p
     config = dataclasses.replace(config, ppo=dataclasses.replace(config.ppo, bound_mean_actions=True))
     stop = threading.Event()
     train(config, tmp_path, hooks=[lambda p: stop.set() if p.steps_done >= 2 * ROLLOUT else None], stop=stop)
-    step, path = latest_checkpoint(tmp_path)
+    _, path = latest_checkpoint(tmp_path)
     assert list(BoundedPPO.load(path, device="cpu").activation_columns) == [15, 41]
     result = train(config, tmp_path, resume=True)
     lines = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
