@@ -37,9 +37,18 @@ def initialise_from(
     ``source`` names, found in ``folder`` when the caller resolved the name itself. ``task`` is this run's
     task: with ``partial``, a user trained on the same one keeps its value function too."""
     user = load_user(folder or source)
+    same_task = task == user.config.task
     if partial:
-        _transfer(model, env, user, source, same_task=task == user.config.task)
-        return
+        _transfer(model, env, user, source, same_task=same_task)
+    else:
+        _copy_whole(model, env, user, source)
+    if (same_task or not partial) and user.normalization is not None and env.norm_reward:
+        # The value head was trained on returns scaled by these statistics.
+        env.ret_rms = copy.deepcopy(user.normalization.ret_rms)
+
+
+def _copy_whole(model: PPO, env: VecNormalize, user: User, source: str) -> None:
+    """The user's whole policy, value function included, and its observation statistics."""
     for name in ("observation_space", "action_space"):
         theirs, ours = getattr(user.policy, name), getattr(model, name)
         if theirs != ours:
@@ -56,9 +65,6 @@ def initialise_from(
         ) from None
     if user.normalization is not None and env.norm_obs:
         env.obs_rms = copy.deepcopy(user.normalization.obs_rms)
-    if user.normalization is not None and env.norm_reward:
-        # The value head was trained on returns scaled by these statistics.
-        env.ret_rms = copy.deepcopy(user.normalization.ret_rms)
 
 
 def _vector_layout(policy: Any) -> dict[str, slice]:
@@ -75,8 +81,8 @@ def _vector_layout(policy: Any) -> dict[str, slice]:
 def _transfer(model: PPO, env: VecNormalize, user: User, source: str, same_task: bool = False) -> None:
     """``init_partial``: start from the policy of a user trained on another task, or on the same task with
     other observations (see :attr:`sim.config.TrainingSettings.init_partial`). Another task's returns mean
-    something else, so its value function starts afresh; the same task's carries over with its return
-    statistics."""
+    something else, so its value function starts afresh; the same task's carries over (its return
+    statistics with it, in :func:`initialise_from`)."""
     theirs_space, ours_space = user.policy.observation_space, model.observation_space
     assert isinstance(theirs_space, spaces.Dict) and isinstance(ours_space, spaces.Dict)
     if user.policy.action_space != model.action_space:
@@ -117,5 +123,3 @@ def _transfer(model: PPO, env: VecNormalize, user: User, source: str, same_task:
     model.policy.load_state_dict(state, strict=False)
     if fresh_stats is not None:
         env.obs_rms = fresh_stats
-    if same_task and user.normalization is not None and env.norm_reward:
-        env.ret_rms = copy.deepcopy(user.normalization.ret_rms)
