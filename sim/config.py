@@ -133,7 +133,8 @@ class PPOSettings:
     [-1, 1], and half its muscles at full activation. After each PPO update, a pass of gradient steps over
     the rollout on the squared excess beyond the clip brings them back, where the noise and the reward
     (its effort cost too) reach them again. Under relative control the clip begins at 1 - activation above
-    and -activation below, read from the proprioception."""
+    and -activation below, read from the proprioception. Measured on precise3 only, where it failed (training
+    success 65 % to 0 within 110 k steps: pulling a quarter of the outputs drags the others along)."""
     net_arch: tuple[int, ...] = bounded((256, 256), at_least=1, at_most=4096)
     """Hidden layers (LeakyReLU) after the encoders, for policy and value alike; each 1 to 4096 wide."""
     vector_features: int = bounded(128, at_least=1, at_most=4096)

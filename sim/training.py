@@ -140,8 +140,8 @@ class BoundedPPO(PPO):
     encoder it shares with the value function, with an Adam optimiser of its own at PPO's current learning
     rate: PPO's gradient for a clipped action is pure noise (the reward does not depend on where beyond the
     clip the sample fell), large when the noise is small, and in PPO's moment estimates it would drown the
-    pull. (A first version that moved the shared encoder as well took precise3's training success from
-    65 % to 0 within 60 k steps.)"""
+    pull. On precise3 it failed: training success fell from 65 % to 0 within 110 k steps, as it did with a
+    first version that moved the shared encoder as well (``experiments/2026-12-22``)."""
 
     def __init__(self, *args: Any, activation_columns: tuple[int, int] | None = None, **kwargs: Any):
         self.activation_columns = activation_columns
