@@ -4,8 +4,8 @@
 import sys
 
 import numpy as np
-
 from common import mean_action, user_on_reachable_targets
+
 u, env = user_on_reachable_targets(sys.argv[1])
 obs, _ = env.reset(seed=int(sys.argv[2]))
 drifts = []
@@ -16,10 +16,13 @@ for t in range(3000):
     if info["inside_target"] and len(drifts) < 12 and t % 7 == 0:
         start = obs["proprioception"][41:44].copy()
         path = []
-        for k in range(20):  # 1 s at 20 Hz with the activations held
+        for _ in range(20):  # 1 s at 20 Hz with the activations held
             obs, r, term, trunc, info = env.step(np.zeros_like(mu))
             path.append(np.linalg.norm(obs["proprioception"][41:44] - start))
         drifts.append((path[3], path[9], path[19]))
-    if term or trunc: obs, _ = env.reset()
+    if term or trunc:
+        obs, _ = env.reset()
 d = np.array(drifts) * 100
-print("holds:", len(d), "drift cm after 0.2/0.5/1.0 s: median", np.round(np.median(d, 0), 2), "max", np.round(d.max(0), 2))
+print(
+    "holds:", len(d), "drift cm after 0.2/0.5/1.0 s: median", np.round(np.median(d, 0), 2), "max", np.round(d.max(0), 2)
+)
