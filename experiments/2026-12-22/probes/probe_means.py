@@ -8,13 +8,12 @@ from common import mean_action, user_on_reachable_targets
 
 u, env = user_on_reachable_targets(sys.argv[1])
 obs, _ = env.reset(seed=8888)
-mus, dists, radii = [], [], []
+mus, dists = [], []
 for _ in range(2000):
     mu = mean_action(u, obs)
     mus.append(mu)
     obs, r, term, trunc, info = env.step(np.clip(mu, -1, 1))
     dists.append(info.get("distance_to_target_m", np.nan))
-    radii.append(env.unwrapped.task.target_radius_m if hasattr(env.unwrapped, "task") else np.nan)
     if term or trunc:
         obs, _ = env.reset()
 mus = np.array(mus)

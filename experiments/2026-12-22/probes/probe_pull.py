@@ -12,6 +12,7 @@ import torch
 
 from sim.config import load_config
 from sim.distillation import mean_action
+from sim.start_user import resolve_start_user
 from sim.training import _wrap, make_model, make_vec_env
 from sim.transfer import initialise_from
 
@@ -24,7 +25,6 @@ if sys.argv[1] == "plain":
 def build():
     env = _wrap(make_vec_env(cfg, threads=1), cfg)
     m = make_model(cfg, env, Path(tempfile.mkdtemp()))
-    from sim.start_user import resolve_start_user
 
     initialise_from(
         m,
@@ -40,8 +40,6 @@ def build():
 model, ref = build(), build()
 model.learn(2048 * int(sys.argv[2]))
 obs = {k: v.copy() for k, v in model.rollout_buffer.observations.items()}
-t = {k: torch.as_tensor(v) for k, v in obs.items()}
-lo, hi = model.action_bounds(t) if hasattr(model, "action_bounds") else (None, None)
 raw = model.get_vec_normalize_env().unnormalize_obs(obs)
 act = (raw["proprioception"][:, 15:41] + 1) / 2
 lo, hi = np.maximum(-1, -act), np.minimum(1, 1 - act)
