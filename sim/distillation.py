@@ -22,6 +22,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import math
 import os
 import threading
 import time
@@ -39,7 +40,9 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepR
 from torch import nn
 
 from sim.config import SHA256_PIN, ConfigError, DistillationSettings, RunConfig, parse_start
+from sim.control import muscle_excitation
 from sim.files import write_atomic
+from sim.perception import Proprioception
 from sim.start_user import resolve_start_user, sha256_file
 from sim.tasks import task_entry
 from sim.tasks.base import EpisodeTrials, TrialEvents
@@ -96,8 +99,11 @@ def environment_config(student: RunConfig, teacher: RunConfig) -> RunConfig:
             f"the teacher acts at {teacher.action_rate_hz:g} Hz, the student at {student.action_rate_hz:g} Hz "
             f"(set action_rate_hz = {teacher.action_rate_hz:g})"
         )
-    if teacher.control != student.control:
-        problems.append("the teacher's [control] differs from the student's (copy the teacher's)")
+    if teacher.control != student.control and not relearns_control(student, teacher):
+        problems.append(
+            "the teacher's [control] differs from the student's (copy the teacher's; a student may differ only "
+            'in control.mode = "absolute" under a relative teacher)'
+        )
     if problems:
         raise ConfigError("the student cannot learn from this teacher: " + "; ".join(problems))
     theirs, ours = teacher.perception, student.perception
@@ -111,6 +117,24 @@ def environment_config(student: RunConfig, teacher: RunConfig) -> RunConfig:
         target_fine_scale_m=theirs.target_fine_scale_m if theirs.target else ours.target_fine_scale_m,
     )
     return dataclasses.replace(student, perception=perception)
+
+
+def relearns_control(student: RunConfig, teacher: RunConfig) -> bool:
+    """Whether the student learns the teacher's excitations under absolute control from a teacher under relative
+    control (eq. 2): every other control setting the same. Such a student may observe what the teacher does."""
+    return (
+        teacher.control.mode == "relative"
+        and student.control.mode == "absolute"
+        and dataclasses.replace(student.control, mode="relative") == teacher.control
+    )
+
+
+def as_absolute(actions: np.ndarray, proprioception: np.ndarray) -> np.ndarray:
+    """Relative-control actions (eq. 2) as the absolute-control actions that command the same excitations, for a
+    batch of raw proprioception (activations in [-1, 1])."""
+    start, stop = Proprioception.ACTIVATIONS
+    activation = (proprioception[:, start:stop].astype(np.float64) + 1.0) / 2.0
+    return (2.0 * muscle_excitation(actions, activation, "relative") - 1.0).astype(np.float32)
 
 
 def _keys(config: RunConfig, available: list[str]) -> list[str]:
@@ -310,8 +334,11 @@ def distill(
         raise ConfigError(f"the teacher {reference!r} sees through the eye itself; distil from a privileged user")
     settings = dataclasses.replace(settings, teacher=pinned_teacher(settings.teacher or reference, teacher_folder))
     config = dataclasses.replace(config, distillation=settings)
-    if config.perception.target:
+    relearns = relearns_control(config, teacher_user.config)
+    if config.perception.target and not relearns:
         raise ConfigError("the student observes the target directly (perception.target = true): nothing to distil")
+    if relearns and settings.learns == "target":
+        raise ConfigError('a student under absolute control learns the teacher\'s excitations: set learns = "actions"')
 
     checkpoint = open_run(config, run_dir, resume)
     record_run(config, run_dir, teacher=settings.teacher)
@@ -329,6 +356,11 @@ def distill(
                 f"the teacher's {key!r} observation has shape {theirs}, this task's "
                 f"{cast(spaces.Dict, vec.observation_space)[key].shape}: give the student the teacher's task_params"
             )
+    if relearns and Proprioception.key not in teacher_keys:
+        raise ConfigError(
+            "the teacher does not observe its activations (perception.proprioception): its relative "
+            "actions cannot be turned into excitations"
+        )
     learns_target = settings.learns == "target"
     if learns_target:
         _check_decoupled(student_keys, teacher_user)
@@ -345,7 +377,10 @@ def distill(
         else:
             student = make_model(config, env, run_dir)
             with torch.no_grad():
-                cast(torch.Tensor, student.policy.log_std).copy_(cast(torch.Tensor, teacher_user.policy.policy.log_std))
+                # Under absolute control an action's unit is half an excitation's: the same noise in excitation.
+                widened = math.log(2.0) if relearns else 0.0
+                teacher_log_std = cast(torch.Tensor, teacher_user.policy.policy.log_std)
+                cast(torch.Tensor, student.policy.log_std).copy_(teacher_log_std + widened)
     if learns_target:
         env.training = False  # the teacher's statistics, fixed
         parameters = list(cast(EstimatedTarget, student.policy.features_extractor).estimator.parameters())
@@ -375,6 +410,8 @@ def distill(
             mixing = _mixing(settings, student.num_timesteps)
             for _ in range(settings.rollout_steps):
                 taught, labels = teacher_labels(teacher_user, view.teacher_obs, settings.learns)
+                if relearns:
+                    taught = labels = as_absolute(taught, view.teacher_obs[Proprioception.key])
                 own = np.clip(mean_action(student, obs).numpy(), -1.0, 1.0)
                 by_teacher = rng.random(env.num_envs) < mixing
                 buffer.add(cast(dict, env.get_original_obs()), labels)
