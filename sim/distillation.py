@@ -8,7 +8,10 @@ environment takes the teacher's action with the probability of the teacher mixin
 with the student's observation, in a buffer of the latest states. After each rollout the student's mean action
 regresses onto the teacher's (mean squared error) on batches from that buffer. With ``distillation.learns =
 "target"`` (the decoupled route, :class:`EstimatedTarget`) the labels are the target the teacher reads instead, and
-the student is the teacher's policy acting on its estimate of them.
+the student is the teacher's policy acting on its estimate of them. A student under absolute control may also
+relearn a teacher under relative control (eq. 2) with the teacher's observations: its labels are the excitations
+the teacher commands (:func:`as_absolute`), so a PPO fine-tuning can start from the teacher's skill where a
+posture's command is a level.
 
 The run folder is an ordinary user's, so evaluation, reports and the platform load it as they load a trained
 one: ``config.toml`` (the teacher pinned by its policy's checksum), ``checkpoints/`` (the student's policy and
@@ -334,6 +337,7 @@ def distill(
         raise ConfigError(f"the teacher {reference!r} sees through the eye itself; distil from a privileged user")
     settings = dataclasses.replace(settings, teacher=pinned_teacher(settings.teacher or reference, teacher_folder))
     config = dataclasses.replace(config, distillation=settings)
+    environment = environment_config(config, teacher_user.config)  # refuses a teacher it cannot learn from
     relearns = relearns_control(config, teacher_user.config)
     if config.perception.target and not relearns:
         raise ConfigError("the student observes the target directly (perception.target = true): nothing to distil")
@@ -345,7 +349,7 @@ def distill(
 
     threads = threads or max(1, len(os.sched_getaffinity(0)))
     torch.set_num_threads(threads)
-    vec = make_vec_env(environment_config(config, teacher_user.config), threads=threads)
+    vec = make_vec_env(environment, threads=threads)
     available = list(cast(spaces.Dict, vec.observation_space).spaces)
     student_keys, teacher_keys = _keys(config, available), _keys(teacher_user.config, available)
     view = PrivilegedView(vec, student_keys, teacher_keys)

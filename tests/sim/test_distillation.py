@@ -18,9 +18,11 @@ from sim.config import (
     TrainingSettings,
     load_config,
 )
-from sim.distillation import StateBuffer, _update, distill, mean_action, teacher_action
+from sim.control import ControlConfig
+from sim.distillation import StateBuffer, _update, as_absolute, distill, mean_action, teacher_action
 from sim.perception import VisionConfig
 from sim.start_user import sha256_file
+from sim.training import make_env
 from sim.user import SHIPPED_USERS, latest_checkpoint, load_user
 
 TEACHER_POLICY = SHIPPED_USERS / "pointing" / "policy.zip"
@@ -208,3 +210,64 @@ def test_the_estimate_of_the_target_learns_on_the_gathered_states(tmp_path):
     )
     assert loss() < 0.5 * before
     assert all(torch.equal(value, teacher_before[key]) for key, value in extractor.teacher.state_dict().items())
+
+
+# -- relearning a relative-control user under absolute control ---------------------------------------------------
+def absolute_student(total_steps=40):
+    """The shipped pointing user's own config under absolute control: it observes what the teacher observes."""
+    teacher = load_user("pointing").config
+    return dataclasses.replace(
+        teacher,
+        control=dataclasses.replace(teacher.control, mode="absolute"),
+        ppo=PPOSettings(n_envs=2, n_steps=64, batch_size=64, net_arch=(32, 32), vector_features=32),
+        training=TrainingSettings(total_steps=total_steps, seed=4, checkpoint_every_steps=40),
+        curriculum=(),
+        distillation=DistillationSettings(rollout_steps=10, updates_per_rollout=2, batch_size=8, buffer_size=50),
+    )
+
+
+def test_the_teachers_relative_actions_become_the_absolute_actions_of_the_same_movement():
+    """The teacher acting through the conversion under absolute control moves the arm as it does under its own."""
+    teacher = load_user("pointing")
+    relative_env = make_env(teacher.config)
+    absolute_env = make_env(dataclasses.replace(teacher.config, control=ControlConfig(mode="absolute")))
+    obs_relative, _ = relative_env.reset(seed=11)
+    obs_absolute, _ = absolute_env.reset(seed=11)
+    for _ in range(60):
+        batch = {key: value[None] for key, value in obs_relative.items()}
+        action = teacher_action(teacher, batch)
+        converted = as_absolute(action, batch["proprioception"])
+        assert np.all(np.abs(converted) <= 1.0)
+        obs_relative, *_ = relative_env.step(action[0])
+        obs_absolute, *_ = absolute_env.step(converted[0])
+    # 60 steps at 100 Hz: the fingertip (the last three proprioception values) where the teacher's own took it.
+    np.testing.assert_allclose(obs_absolute["proprioception"][-3:], obs_relative["proprioception"][-3:], atol=1e-3)
+    moved = np.linalg.norm(obs_relative["proprioception"][-3:] - relative_env.reset(seed=11)[0]["proprioception"][-3:])
+    assert moved > 0.05
+
+
+def test_a_relative_user_relearnt_under_absolute_control_observes_what_it_observed(tmp_path):
+    result = distill(absolute_student(), tmp_path, teacher="pointing", threads=1)
+    assert result.steps_done == 40 and result.policy is not None
+    user = load_user(tmp_path)
+    assert user.config.control.mode == "absolute" and user.config.perception.target
+    # The same noise in excitation: an absolute action's unit is half an excitation's.
+    teacher = load_user("pointing")
+    np.testing.assert_allclose(
+        user.policy.policy.log_std.detach().numpy(), teacher.policy.policy.log_std.detach().numpy() + np.log(2.0)
+    )
+    # Success in the first rollouts is the teacher's own, acting through the conversion.
+    assert metrics(tmp_path)[-1]["loss"] > 0
+
+
+@pytest.mark.parametrize(
+    ("control", "message"),
+    [
+        (ControlConfig(mode="absolute", effort_weight=0.01), r"differs from the student's \(copy the teacher's"),
+        (ControlConfig(mode="relative", effort_weight=0.01), r"differs from the student's \(copy the teacher's"),
+    ],
+)
+def test_only_the_control_mode_may_differ_from_the_teachers(tmp_path, control, message):
+    config = dataclasses.replace(absolute_student(), control=control)
+    with pytest.raises(ConfigError, match=message):
+        distill(config, tmp_path / "run", teacher="pointing", threads=1)
