@@ -126,6 +126,11 @@ class PPOSettings:
     (by the training's step count, so a resumed run continues the same schedule). PPO leaves the noise where
     the gradient puts it, and a noise too large to stay inside a 1 cm target teaches the mean nothing about
     staying there."""
+    value_warmup_steps: int = bounded(0, at_least=0, at_most=1_000_000_000)
+    """For this many steps from the start of a training, PPO's updates move only the value function (its own
+    layers; the encoder it shares with the policy stays as it is), so that a policy taken from elsewhere (a
+    distilled student, whose value head never learnt) acts unchanged while its critic learns what its states
+    are worth. 0: none."""
     bound_mean_actions: bool = False
     """Keep every mean action where the env does not clip it (false: SB3's PPO). A mean beyond the clip
     samples the same action whatever the noise, so PPO's gradient for it vanishes and the muscle stays fully

@@ -9,8 +9,8 @@
 - ``policy.zip`` and ``vecnormalize.pkl`` when training finishes.
 
 Extension happens through callbacks only, each a small stable-baselines3 callback composed in a
-``CallbackList``: the curriculum, the episode statistics, the metrics log with the progress hooks,
-checkpoints and the cooperative stop flag. Starting from a trained user's weights (``init_from``)
+``CallbackList``: the curriculum, the exploration ceiling, the value function's warm-up, the episode
+statistics, the metrics log with the progress hooks, checkpoints and the cooperative stop flag. Starting from a trained user's weights (``init_from``)
 is :mod:`sim.transfer`'s.
 """
 
@@ -322,6 +322,38 @@ class ExplorationCallback(BaseCallback):
         return True
 
 
+class ValueWarmupCallback(BaseCallback):
+    """``ppo.value_warmup_steps``: before each update within the warm-up, the policy's own parameters (its
+    encoder, shared with the value function, its layers, its noise) take no gradient, so the update moves only
+    the value function; after it, everything learns again. By the training's step count, so a resumed run
+    continues the same schedule."""
+
+    def __init__(self, steps: int):
+        super().__init__()
+        self.steps = steps
+        self.frozen = False
+        """Whether the last update moved the value function alone, for the metrics log."""
+
+    def _policy_parameters(self) -> list[torch.Tensor]:
+        policy = self.model.policy
+        return [
+            *policy.features_extractor.parameters(),
+            *policy.mlp_extractor.policy_net.parameters(),
+            *policy.action_net.parameters(),
+            cast(torch.Tensor, policy.log_std),
+        ]
+
+    def _on_rollout_end(self) -> None:
+        frozen = self.num_timesteps <= self.steps
+        if frozen != self.frozen:
+            for parameter in self._policy_parameters():
+                parameter.requires_grad_(not frozen)
+            self.frozen = frozen
+
+    def _on_step(self) -> bool:
+        return True
+
+
 class EpisodeStatsCallback(BaseCallback):
     """Return, length and success rate of every finished episode, for whichever callback reports them.
 
@@ -376,9 +408,11 @@ class MetricsCallback(BaseCallback):
         episodes: EpisodeStatsCallback,
         curriculum: CurriculumCallback,
         exploration: ExplorationCallback,
+        warmup: ValueWarmupCallback | None = None,
     ):
         super().__init__()
         self.exploration = exploration
+        self.warmup = warmup
         self.path = run_dir / METRICS
         self.total_steps = total_steps
         self.hooks = hooks
@@ -408,6 +442,8 @@ class MetricsCallback(BaseCallback):
         if self.exploration.applied is not None:
             metrics["log_std_ceiling"] = round(self.exploration.applied, 4)
             metrics["log_std_mean"] = round(float(cast(torch.Tensor, self.model.policy.log_std).detach().mean()), 4)
+        if self.warmup is not None and self.warmup.frozen:
+            metrics["value_only"] = True  # the update after this rollout moves the value function alone
         beyond_bound = getattr(self.model, "beyond_bound", None)
         if beyond_bound is not None:
             metrics["mean_actions_beyond_bound"] = round(beyond_bound, 4)
@@ -575,11 +611,12 @@ def train(
     episodes = EpisodeStatsCallback(task_entry(config.task).trial_events)
     stopper = StopCallback(stop or threading.Event())
     exploration = ExplorationCallback(config.ppo.log_std_ceiling, config.training.total_steps)
+    warmup = ValueWarmupCallback(config.ppo.value_warmup_steps)
     metrics = MetricsCallback(
-        run_dir, config.training.total_steps, list(hooks or []), episodes, curriculum, exploration
+        run_dir, config.training.total_steps, list(hooks or []), episodes, curriculum, exploration, warmup
     )
     checkpoints = CheckpointCallback(run_dir, config.training.checkpoint_every_steps)
-    callbacks = CallbackList([curriculum, exploration, episodes, metrics, checkpoints, stopper])
+    callbacks = CallbackList([curriculum, exploration, warmup, episodes, metrics, checkpoints, stopper])
     start = time.perf_counter()
     remaining = config.training.total_steps - model.num_timesteps
     policy = None

@@ -355,3 +355,27 @@ def test_the_bound_of_a_mean_action_is_where_relative_control_clips_the_excitati
     model = make_model(absolute, _wrap(make_vec_env(absolute, threads=1), absolute), tmp_path)
     assert model.activation_columns is None
     assert [float(bound) for bound in model.action_bounds(obs)] == [-1.0, 1.0]
+
+
+def test_a_value_warmup_moves_only_the_value_function_then_everything(tmp_path):
+    source = tmp_path / "source"
+    train(tiny_config(total_steps=ROLLOUT), source)
+    base = tiny_config(total_steps=3 * ROLLOUT)
+    config = dataclasses.replace(
+        base,
+        ppo=dataclasses.replace(base.ppo, value_warmup_steps=2 * ROLLOUT),
+        training=dataclasses.replace(base.training, init_from=str(source)),
+    )
+    train(config, tmp_path / "warm")
+    start = PPO.load(source / "policy.zip", device="cpu").policy.state_dict()
+
+    def changed(folder) -> set[str]:
+        weights = PPO.load(folder, device="cpu").policy.state_dict()
+        return {name for name, value in weights.items() if not torch.equal(value, start[name])}
+
+    value_only = {"mlp_extractor.value_net", "value_net"}
+    after_warmup = changed(tmp_path / "warm" / "checkpoints" / f"step_{2 * ROLLOUT}.zip")
+    assert after_warmup and all(name.startswith(tuple(value_only)) for name in after_warmup)
+    assert any(not name.startswith(tuple(value_only)) for name in changed(tmp_path / "warm" / "policy.zip"))
+    lines = [json.loads(line) for line in (tmp_path / "warm" / "metrics.jsonl").read_text().splitlines()]
+    assert [line.get("value_only", False) for line in lines] == [True, True, False]
