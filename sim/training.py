@@ -10,8 +10,8 @@
 
 Extension happens through callbacks only, each a small stable-baselines3 callback composed in a
 ``CallbackList``: the curriculum, the exploration ceiling, the value function's warm-up, the episode
-statistics, the metrics log with the progress hooks, checkpoints and the cooperative stop flag. Starting from a trained user's weights (``init_from``)
-is :mod:`sim.transfer`'s.
+statistics, the metrics log with the progress hooks, checkpoints and the cooperative stop flag.
+Starting from a trained user's weights (``init_from``) is :mod:`sim.transfer`'s.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from gymnasium import spaces
 from stable_baselines3 import PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 from torch import nn
@@ -335,7 +336,7 @@ class ValueWarmupCallback(BaseCallback):
         """Whether the last update moved the value function alone, for the metrics log."""
 
     def _policy_parameters(self) -> list[torch.Tensor]:
-        policy = self.model.policy
+        policy = cast(MultiInputActorCriticPolicy, self.model.policy)
         return [
             *policy.features_extractor.parameters(),
             *policy.mlp_extractor.policy_net.parameters(),
