@@ -3,7 +3,7 @@ here, the issue's range: 1-15 cm log-uniform radii 35-65 cm in front of the shou
 (5-15 cm on its plane), at the rate the user was trained at.
 
     .venv/bin/python experiments/2026-12-15/evaluate_precise.py USER [--seeds 1000 2000 3000 4000 5000]
-        [--episodes 100] [--task own|paper|iso] [--out DIR] [--max-reach-m M]
+        [--episodes 100] [--task own|issue|paper|iso] [--out DIR] [--max-reach-m M]
 
 Prints one JSON line per seed (success overall and by radius band, Fitts a, b, R², peak velocity by width,
 throughput) and a last line with the mean and range of each over the seeds. The seeds are not the ones a test
@@ -26,6 +26,12 @@ from sim.evaluation import evaluate
 PAPER = {
     "target_radius_min_m": 0.05, "target_radius_max_m": 0.15, "target_radius_distribution": "uniform",
     "plane_offset_forward_m": 0.55, "plane_depth_m": 0.0, "min_target_distance_m": 0.30,
+}  # fmt: skip
+#: Issue 15's range, whatever the user trained on: 1-15 cm log-uniform radii, 35-65 cm ahead, 30 cm each way.
+ISSUE = {
+    "target_radius_min_m": 0.01, "target_radius_max_m": 0.15, "target_radius_distribution": "log_uniform",
+    "plane_offset_forward_m": 0.50, "plane_depth_m": 0.3, "plane_width_m": 0.6, "plane_height_m": 0.6,
+    "min_target_distance_m": 0.05,
 }  # fmt: skip
 #: Participant U1's ISO 9241-9 condition in the paper: 13 targets of 5 cm radius on a 15 cm circle, 55 cm ahead.
 ISO_U1 = {"plane_offset_forward_m": 0.55, "iso_target_count": 13, "iso_target_radius_m": 0.05,
@@ -55,11 +61,16 @@ def main() -> int:
     parser.add_argument("user")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 2000, 3000, 4000, 5000])
     parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--task", choices=["own", "paper", "iso"], default="own")
+    parser.add_argument("--task", choices=["own", "issue", "paper", "iso"], default="own")
     parser.add_argument("--out", help="keep each seed's results under this folder")
     parser.add_argument("--max-reach-m", type=float, help="draw random targets no farther than this from the shoulder")
     args = parser.parse_args()
-    params, variant = {"own": ({}, None), "paper": (PAPER, "random"), "iso": (ISO_U1, "iso")}[args.task]
+    params, variant = {
+        "own": ({}, None),
+        "issue": (ISSUE, "random"),
+        "paper": (PAPER, "random"),
+        "iso": (ISO_U1, "iso"),
+    }[args.task]
     if args.max_reach_m is not None:
         params = {**params, "max_reach_m": args.max_reach_m}
     rows = []
