@@ -271,3 +271,10 @@ def test_only_the_control_mode_may_differ_from_the_teachers(tmp_path, control, m
     config = dataclasses.replace(absolute_student(), control=control)
     with pytest.raises(ConfigError, match=message):
         distill(config, tmp_path / "run", teacher="pointing", threads=1)
+
+
+def test_a_student_relearning_the_control_learns_actions_not_the_target(tmp_path):
+    config = absolute_student()
+    config = dataclasses.replace(config, distillation=dataclasses.replace(config.distillation, learns="target"))
+    with pytest.raises(ConfigError, match='learns the teacher\'s excitations: set learns = "actions"'):
+        distill(config, tmp_path / "run", teacher="pointing", threads=1)
