@@ -343,6 +343,11 @@ def distill(
         raise ConfigError("the student observes the target directly (perception.target = true): nothing to distil")
     if relearns and settings.learns == "target":
         raise ConfigError('a student under absolute control learns the teacher\'s excitations: set learns = "actions"')
+    if relearns and not teacher_user.config.perception.proprioception:
+        raise ConfigError(
+            "the teacher does not observe its activations (perception.proprioception): its relative "
+            "actions cannot be turned into excitations"
+        )
 
     checkpoint = open_run(config, run_dir, resume)
     record_run(config, run_dir, teacher=settings.teacher)
@@ -360,11 +365,6 @@ def distill(
                 f"the teacher's {key!r} observation has shape {theirs}, this task's "
                 f"{cast(spaces.Dict, vec.observation_space)[key].shape}: give the student the teacher's task_params"
             )
-    if relearns and Proprioception.key not in teacher_keys:
-        raise ConfigError(
-            "the teacher does not observe its activations (perception.proprioception): its relative "
-            "actions cannot be turned into excitations"
-        )
     learns_target = settings.learns == "target"
     if learns_target:
         _check_decoupled(student_keys, teacher_user)

@@ -256,20 +256,14 @@ def test_a_relative_user_relearnt_under_absolute_control_observes_what_it_observ
     np.testing.assert_allclose(
         user.policy.policy.log_std.detach().numpy(), teacher.policy.policy.log_std.detach().numpy() + np.log(2.0)
     )
-    # Success in the first rollouts is the teacher's own, acting through the conversion.
+    # The student regressed onto the converted labels.
     assert metrics(tmp_path)[-1]["loss"] > 0
 
 
-@pytest.mark.parametrize(
-    ("control", "message"),
-    [
-        (ControlConfig(mode="absolute", effort_weight=0.01), r"differs from the student's \(copy the teacher's"),
-        (ControlConfig(mode="relative", effort_weight=0.01), r"differs from the student's \(copy the teacher's"),
-    ],
-)
-def test_only_the_control_mode_may_differ_from_the_teachers(tmp_path, control, message):
-    config = dataclasses.replace(absolute_student(), control=control)
-    with pytest.raises(ConfigError, match=message):
+@pytest.mark.parametrize("mode", ["absolute", "relative"])
+def test_only_the_control_mode_may_differ_from_the_teachers(tmp_path, mode):
+    config = dataclasses.replace(absolute_student(), control=ControlConfig(mode=mode, effort_weight=0.01))
+    with pytest.raises(ConfigError, match=r"differs from the student's \(copy the teacher's"):
         distill(config, tmp_path / "run", teacher="pointing", threads=1)
 
 
