@@ -300,13 +300,16 @@ def test_the_eye_sees_a_device_and_what_it_hides(panel, tmp_path):
 
 def test_a_curriculum_can_move_and_shrink_the_target_plane_between_episodes():
     env = SimUserEnv(vision=False)
-    env.update_task_config(plane_offset_right_m=-0.05, plane_width_m=0.30, plane_height_m=0.20)
+    env.update_task_config(plane_offset_right_m=-0.05, plane_offset_up_m=-0.15, plane_width_m=0.30, plane_height_m=0.20)
     shoulder = landmarks().shoulder
+    heights = []
     for seed in range(20):
         env.reset(seed=seed)
         offset = env.task.target_position - shoulder
         assert offset[0] == pytest.approx(0.55)
-        assert 0.05 - 0.15 <= offset[1] <= 0.05 + 0.15 and -0.10 <= offset[2] <= 0.10
+        assert 0.05 - 0.15 <= offset[1] <= 0.05 + 0.15 and -0.25 <= offset[2] <= -0.05
+        heights.append(offset[2])
+    assert max(heights) - min(heights) > 0.1  # spread over the shifted plane, not pinned to its centre
     env.close()
 
 

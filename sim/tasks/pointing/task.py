@@ -60,6 +60,9 @@ class PointingConfig:
     """Distance of the target plane's centre in front of the shoulder."""
     plane_offset_right_m: float = bounded(0.10, at_least=-2, at_most=2)
     """Distance of the target plane's centre to the right of the shoulder."""
+    plane_offset_up_m: float = bounded(0.0, at_least=-2, at_most=2)
+    """Height of the target plane's centre above the shoulder (0: the paper's, at shoulder height). A training
+    volume may be shifted down to give the region below the shoulder, where desk panels sit, more targets."""
     plane_width_m: float = bounded(0.60, at_least=0, at_most=2)
     plane_height_m: float = bounded(0.60, at_least=0, at_most=2)
     plane_depth_m: float = bounded(0.0, at_least=0, at_most=2)
@@ -206,7 +209,7 @@ class PointingTask:
         """The target plane's centre, from the config (a curriculum may move it between episodes)."""
         c = self.config
         # The body faces +x with +y to its left, so "right" is -y.
-        return self._shoulder + np.array([c.plane_offset_forward_m, -c.plane_offset_right_m, 0.0])
+        return self._shoulder + np.array([c.plane_offset_forward_m, -c.plane_offset_right_m, c.plane_offset_up_m])
 
     # -- scene --------------------------------------------------------------------------------
     @property
