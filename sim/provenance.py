@@ -131,7 +131,7 @@ def shipped_provenance(folder: Path, repository: Path = CHECKOUT, use_git: bool 
         stage["start"] = _stage_start(config, declared, repository, use_git)
         stage["resolved_config"] = effective_mapping(config)
         stages.append(stage)
-        if number > 1 and not config.training.init_from:
+        if number > 1 and stage["start"] == {"init_from": None, "policy_sha256": None}:
             raise ValueError(f"{declared['config']} is stage {number} of {folder.name} but starts from scratch")
     derived: dict[str, Any] = {
         "user": folder.name,

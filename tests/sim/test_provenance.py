@@ -7,7 +7,7 @@ import pytest
 
 from sim import cli
 from sim.config import config_chain, dump_config, effective_mapping, load_config
-from sim.provenance import PROVENANCE, check_shipped, metrics_summary, write_run_provenance
+from sim.provenance import PROVENANCE, check_shipped, metrics_summary, shipped_provenance, write_run_provenance
 from sim.start_user import sha256_file
 from sim.training import TrainResult
 from sim.user import SHIPPED_USERS, shipped_users
@@ -59,6 +59,24 @@ def test_a_changed_file_or_config_is_reported(tmp_path):
     problems = check_shipped(folder, REPOSITORY)
     assert any("vecnormalize.pkl has sha256" in problem for problem in problems)
     assert any("ppo.n_envs: 8 -> 16" in problem for problem in problems)
+
+
+def test_a_later_stage_starts_from_the_one_before_or_learns_from_a_teacher(tmp_path):
+    folder = tmp_path / "pointing"
+    folder.mkdir()
+    (folder / "metrics.jsonl").write_bytes((SHIPPED_USERS / "pointing_vision" / "metrics.jsonl").read_bytes())
+    for name in ("policy.zip", "vecnormalize.pkl", "config.toml"):
+        (folder / name).write_bytes(b"files")
+
+    def stages(*configs):
+        record = {"user": "pointing", "stages": [{"config": config, "metrics": "metrics.jsonl"} for config in configs]}
+        (folder / PROVENANCE).write_text(json.dumps(record))
+        return shipped_provenance(folder, REPOSITORY, use_git=False)["stages"]
+
+    distilled = stages("configs/pointing_near.toml", "configs/pointing_vision.toml")[1]
+    assert distilled["start"]["teacher"].startswith("git:8cfd29d")
+    with pytest.raises(ValueError, match=r"configs/pointing_near\.toml is stage 2 of pointing but starts from scratch"):
+        stages("configs/pointing_near.toml", "configs/pointing_near.toml")
 
 
 def test_metrics_give_steps_and_wall_time_without_the_pauses(tmp_path):
