@@ -19,17 +19,20 @@ from sim.config import (
     load_config,
 )
 from sim.control import ControlConfig
-from sim.distillation import StateBuffer, _update, as_absolute, distill, mean_action, teacher_action
+from sim.distillation import StateBuffer, _update, as_absolute, distill, mean_action, pinned_teacher, teacher_action
 from sim.perception import VisionConfig
-from sim.start_user import sha256_file
+from sim.start_user import resolve_start_user, sha256_file
 from sim.training import make_env
 from sim.user import SHIPPED_USERS, latest_checkpoint, load_user
 
-TEACHER_POLICY = SHIPPED_USERS / "pointing" / "policy.zip"
+#: The pointing user shipped from f14cbef to the issue 15 user: relative control at 100 Hz, the paper's targets.
+TEACHER = "git:f14cbef978b33d77a6a65bb7f8641ce0e45abe6e:sim/users/pointing"
+TEACHER_FOLDER = resolve_start_user(TEACHER)
+TEACHER_POLICY = TEACHER_FOLDER / "policy.zip"
 
 
 def student_config(total_steps=80, **distillation):
-    """A seeing student of the shipped pointing user (100 Hz): depth, proprioception, stateful information."""
+    """A seeing student of TEACHER (100 Hz): depth, proprioception, stateful information."""
     return RunConfig(
         task="pointing",
         task_params={"targets_per_episode": 1},
@@ -48,10 +51,12 @@ def metrics(run_dir):
 
 
 def test_a_distilled_student_is_a_user_with_its_teacher_pinned(tmp_path):
-    result = distill(student_config(mixing_steps=40), tmp_path, teacher="pointing", threads=1)
+    result = distill(student_config(mixing_steps=40), tmp_path, teacher=TEACHER, threads=1)
     assert result.steps_done == 80 and not result.stopped
     saved = load_config(tmp_path / "config.toml")
-    assert saved.distillation.teacher == f"pointing@sha256:{sha256_file(TEACHER_POLICY)}"
+    assert saved.distillation.teacher == TEACHER  # a commit pins it already; a moving name gets the checksum
+    shipped = SHIPPED_USERS / "pointing"
+    assert pinned_teacher("pointing", shipped) == f"pointing@sha256:{sha256_file(shipped / 'policy.zip')}"
     lines = metrics(tmp_path)
     assert [line["step"] for line in lines] == [20, 40, 60, 80]
     # The mixing falls from all teacher to none over 40 steps and stays there.
@@ -65,7 +70,7 @@ def test_a_distilled_student_is_a_user_with_its_teacher_pinned(tmp_path):
     user = load_user(tmp_path)
     assert set(user.policy.observation_space.spaces) == {"proprioception", "vision", "stateful"}
     assert user.normalization.norm_obs_keys == ["proprioception", "stateful"]
-    teacher = load_user("pointing")
+    teacher = load_user(TEACHER_FOLDER)
     assert torch.equal(user.policy.policy.log_std, teacher.policy.policy.log_std)
 
 
@@ -76,20 +81,20 @@ def test_a_stopped_distillation_resumes_where_it_stopped(tmp_path):
     def stop_after_first(progress):
         stop.set()
 
-    first = distill(config, tmp_path, teacher="pointing", hooks=[stop_after_first], threads=1, stop=stop)
+    first = distill(config, tmp_path, teacher=TEACHER, hooks=[stop_after_first], threads=1, stop=stop)
     # The flag ends the rollout at the step it is seen: the first rollout's steps and one more step.
     assert first.stopped and first.policy is None and first.steps_done == 22
     assert latest_checkpoint(tmp_path)[0] == 22
     state = torch.load(tmp_path / "checkpoints" / "distill_22.pt", weights_only=True)
     assert state["steps"] == 22 and state["optimiser"]["state"]
-    second = distill(config, tmp_path, teacher="pointing", resume=True, threads=1)
+    second = distill(config, tmp_path, teacher=TEACHER, resume=True, threads=1)
     assert not second.stopped and second.steps_done >= 120 and (tmp_path / "policy.zip").exists()
     steps = [line["step"] for line in metrics(tmp_path)]
     assert steps == sorted(steps) and steps[0] == 20 and steps[-1] == second.steps_done
     with pytest.raises(ConfigError, match="already holds a run"):
-        distill(config, tmp_path, teacher="pointing", threads=1)
+        distill(config, tmp_path, teacher=TEACHER, threads=1)
     with pytest.raises(ConfigError, match="differs from the one"):
-        distill(student_config(total_steps=200), tmp_path, teacher="pointing", resume=True, threads=1)
+        distill(student_config(total_steps=200), tmp_path, teacher=TEACHER, resume=True, threads=1)
 
 
 @pytest.mark.parametrize(
@@ -102,22 +107,22 @@ def test_a_stopped_distillation_resumes_where_it_stopped(tmp_path):
 )
 def test_a_student_that_cannot_learn_from_the_teacher_is_refused(tmp_path, change, message):
     with pytest.raises(ConfigError, match=message):
-        distill(dataclasses.replace(student_config(), **change), tmp_path / "run", teacher="pointing", threads=1)
+        distill(dataclasses.replace(student_config(), **change), tmp_path / "run", teacher=TEACHER, threads=1)
 
 
 def test_the_teacher_is_named_and_must_be_the_configs(tmp_path):
     with pytest.raises(ConfigError, match="name the teacher"):
         distill(student_config(), tmp_path / "a", threads=1)
     pinned = student_config(teacher="tracking")
-    with pytest.raises(ConfigError, match="a different user from 'pointing'"):
-        distill(pinned, tmp_path / "b", teacher="pointing", threads=1)
+    with pytest.raises(ConfigError, match=f"a different user from '{TEACHER}'"):
+        distill(pinned, tmp_path / "b", teacher=TEACHER, threads=1)
     with pytest.raises(ValueError, match=r"teacher_mixing takes \[start, final\]"):
         DistillationSettings(teacher_mixing=(1.0,))
 
 
 def test_the_student_learns_the_teachers_actions_on_the_gathered_states(tmp_path):
     """On a fixed buffer of states labelled by a random linear map of the proprioception, the loss falls."""
-    distill(student_config(total_steps=20), tmp_path, teacher="pointing", threads=1)
+    distill(student_config(total_steps=20), tmp_path, teacher=TEACHER, threads=1)
     user = load_user(tmp_path)
     student, normalization = user.policy, user.normalization
     space = student.observation_space
@@ -142,10 +147,10 @@ def test_the_student_learns_the_teachers_actions_on_the_gathered_states(tmp_path
 
 # -- the decoupled route: the teacher's policy acts on an estimate of the target ---------------------------------
 def test_the_decoupled_student_is_the_teachers_policy_behind_an_estimate_of_the_target(tmp_path):
-    distill(student_config(learns="target", mixing_steps=40), tmp_path, teacher="pointing", threads=1)
+    distill(student_config(learns="target", mixing_steps=40), tmp_path, teacher=TEACHER, threads=1)
     lines = metrics(tmp_path)
     assert all(line["target_error_cm"] > 0 and line["target_error_p90_cm"] >= line["target_error_cm"] for line in lines)
-    user, teacher = load_user(tmp_path), load_user("pointing")
+    user, teacher = load_user(tmp_path), load_user(TEACHER_FOLDER)
     assert set(user.policy.observation_space.spaces) == {"proprioception", "vision", "stateful"}
     # The teacher's weights, statistics and noise are kept as they were: only the estimator learnt.
     ours, theirs = user.policy.policy.state_dict(), teacher.policy.policy.state_dict()
@@ -176,12 +181,12 @@ def test_the_decoupled_route_needs_the_teachers_observations_less_the_target(tmp
     config = student_config(learns="target")
     touching = dataclasses.replace(config, perception=dataclasses.replace(config.perception, tactile=True))
     with pytest.raises(ConfigError, match=r"observe what the teacher does less the target, plus the eye"):
-        distill(touching, tmp_path / "run", teacher="pointing", threads=1)
+        distill(touching, tmp_path / "run", teacher=TEACHER, threads=1)
 
 
 def test_the_estimate_of_the_target_learns_on_the_gathered_states(tmp_path):
     """On a fixed buffer of states whose target is a linear map of the proprioception, the estimate's loss falls."""
-    distill(student_config(total_steps=20, learns="target"), tmp_path, teacher="pointing", threads=1)
+    distill(student_config(total_steps=20, learns="target"), tmp_path, teacher=TEACHER, threads=1)
     user = load_user(tmp_path)
     student, normalization = user.policy, user.normalization
     space = student.observation_space
@@ -214,8 +219,8 @@ def test_the_estimate_of_the_target_learns_on_the_gathered_states(tmp_path):
 
 # -- relearning a relative-control user under absolute control ---------------------------------------------------
 def absolute_student(total_steps=40):
-    """The shipped pointing user's own config under absolute control: it observes what the teacher observes."""
-    teacher = load_user("pointing").config
+    """TEACHER's own config under absolute control: it observes what the teacher observes."""
+    teacher = load_user(TEACHER_FOLDER).config
     return dataclasses.replace(
         teacher,
         control=dataclasses.replace(teacher.control, mode="absolute"),
@@ -228,7 +233,7 @@ def absolute_student(total_steps=40):
 
 def test_the_teachers_relative_actions_become_the_absolute_actions_of_the_same_movement():
     """The teacher acting through the conversion under absolute control moves the arm as it does under its own."""
-    teacher = load_user("pointing")
+    teacher = load_user(TEACHER_FOLDER)
     relative_env = make_env(teacher.config)
     absolute_env = make_env(dataclasses.replace(teacher.config, control=ControlConfig(mode="absolute")))
     obs_relative, _ = relative_env.reset(seed=11)
@@ -247,12 +252,12 @@ def test_the_teachers_relative_actions_become_the_absolute_actions_of_the_same_m
 
 
 def test_a_relative_user_relearnt_under_absolute_control_observes_what_it_observed(tmp_path):
-    result = distill(absolute_student(), tmp_path, teacher="pointing", threads=1)
+    result = distill(absolute_student(), tmp_path, teacher=TEACHER, threads=1)
     assert result.steps_done == 40 and result.policy is not None
     user = load_user(tmp_path)
     assert user.config.control.mode == "absolute" and user.config.perception.target
     # The same noise in excitation: an absolute action's unit is half an excitation's.
-    teacher = load_user("pointing")
+    teacher = load_user(TEACHER_FOLDER)
     np.testing.assert_allclose(
         user.policy.policy.log_std.detach().numpy(), teacher.policy.policy.log_std.detach().numpy() + np.log(2.0)
     )
@@ -264,11 +269,11 @@ def test_a_relative_user_relearnt_under_absolute_control_observes_what_it_observ
 def test_only_the_control_mode_may_differ_from_the_teachers(tmp_path, mode):
     config = dataclasses.replace(absolute_student(), control=ControlConfig(mode=mode, effort_weight=0.01))
     with pytest.raises(ConfigError, match=r"differs from the student's \(copy the teacher's"):
-        distill(config, tmp_path / "run", teacher="pointing", threads=1)
+        distill(config, tmp_path / "run", teacher=TEACHER, threads=1)
 
 
 def test_a_student_relearning_the_control_learns_actions_not_the_target(tmp_path):
     config = absolute_student()
     config = dataclasses.replace(config, distillation=dataclasses.replace(config.distillation, learns="target"))
     with pytest.raises(ConfigError, match='learns the teacher\'s excitations: set learns = "actions"'):
-        distill(config, tmp_path / "run", teacher="pointing", threads=1)
+        distill(config, tmp_path / "run", teacher=TEACHER, threads=1)

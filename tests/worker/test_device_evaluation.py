@@ -112,7 +112,7 @@ def test_the_shipped_user_points_at_the_device_sites_and_the_reports_show_it(
         assert client.delete(f"/api/v1/devices/{panel['id']}").status_code == 204
         assert client.get(f"/api/v1/jobs/{job['id']}/trials.csv").status_code == 200
     assert summary["variant"] == "device" and summary["task_params"]["device_path"] == "device.zip"
-    assert summary["trials"] == len(trials) == 2 * 14
+    assert summary["trials"] == len(trials) == 2 * 4  # two episodes of the shipped user's 4 targets
     origin = landmarks().shoulder + np.array(PLACEMENT["position_m"])
     expected = {tuple(np.round(origin + np.array(local), 6)): 2 * radius for local, radius in SITES.values()}
     for row in trials:
