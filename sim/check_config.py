@@ -2,7 +2,9 @@
 
 The API runs this so that it can refuse a bad config at once without importing MuJoCo. On success it prints
 the resolved config (every default filled in) as JSON; on a bad config it prints ``simuser: error: <why>`` on
-stderr and exits with status 1.
+stderr and exits with status 1. A distillation's student comes with its teacher's config, as
+``{"config": {...}, "teacher": {"name": "shipped:pointing", "config": {...}}}``, and is checked against it too
+(`sim.teaching.check_student`).
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import json
 import sys
 
 from sim.config import ConfigError, RunConfig, from_mapping, to_mapping
+from sim.teaching import check_student
 
 ERROR_PREFIX = "simuser: error: "
 
@@ -24,8 +27,13 @@ def main() -> int:
     if not isinstance(mapping, dict):
         print(f"{ERROR_PREFIX}the config must be a JSON object", file=sys.stderr)
         return 1
+    teacher = mapping.get("teacher") if set(mapping) == {"config", "teacher"} else None
     try:
-        config = from_mapping(RunConfig, mapping)
+        if isinstance(teacher, dict):
+            config = from_mapping(RunConfig, mapping["config"])
+            check_student(config, from_mapping(RunConfig, teacher["config"]), str(teacher["name"]))
+        else:
+            config = from_mapping(RunConfig, mapping)
     except ConfigError as error:
         print(f"{ERROR_PREFIX}{error}", file=sys.stderr)
         return 1

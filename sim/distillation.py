@@ -49,6 +49,7 @@ from sim.perception import Proprioception
 from sim.start_user import resolve_start_user, sha256_file
 from sim.tasks import task_entry
 from sim.tasks.base import EpisodeTrials, TrialEvents
+from sim.teaching import check_student, relearns_control
 from sim.training import (
     METRICS,
     Progress,
@@ -93,22 +94,8 @@ class PrivilegedView(VecEnvWrapper):
 
 
 def environment_config(student: RunConfig, teacher: RunConfig) -> RunConfig:
-    """The config of the environments a distillation runs: the student's, observing also what the teacher does."""
-    problems = []
-    if teacher.task != student.task:
-        problems.append(f"the teacher does {teacher.task!r}, the student {student.task!r}")
-    if teacher.action_rate_hz != student.action_rate_hz:
-        problems.append(
-            f"the teacher acts at {teacher.action_rate_hz:g} Hz, the student at {student.action_rate_hz:g} Hz "
-            f"(set action_rate_hz = {teacher.action_rate_hz:g})"
-        )
-    if teacher.control != student.control and not relearns_control(student, teacher):
-        problems.append(
-            "the teacher's [control] differs from the student's (copy the teacher's; a student may differ only "
-            'in control.mode = "absolute" under a relative teacher)'
-        )
-    if problems:
-        raise ConfigError("the student cannot learn from this teacher: " + "; ".join(problems))
+    """The config of the environments a distillation runs: the student's, observing also what the teacher does
+    (the pair checked first with `check_student`)."""
     theirs, ours = teacher.perception, student.perception
     perception = dataclasses.replace(
         ours,
@@ -120,16 +107,6 @@ def environment_config(student: RunConfig, teacher: RunConfig) -> RunConfig:
         target_fine_scale_m=theirs.target_fine_scale_m if theirs.target else ours.target_fine_scale_m,
     )
     return dataclasses.replace(student, perception=perception)
-
-
-def relearns_control(student: RunConfig, teacher: RunConfig) -> bool:
-    """Whether the student learns the teacher's excitations under absolute control from a teacher under relative
-    control (eq. 2): every other control setting the same. Such a student may observe what the teacher does."""
-    return (
-        teacher.control.mode == "relative"
-        and student.control.mode == "absolute"
-        and dataclasses.replace(student.control, mode="relative") == teacher.control
-    )
 
 
 def as_absolute(actions: np.ndarray, proprioception: np.ndarray) -> np.ndarray:
@@ -333,21 +310,11 @@ def distill(
                 f"the config's distillation.teacher is {settings.teacher!r}, a different user from {teacher!r}"
             )
     teacher_user = load_user(teacher_folder)
-    if teacher_user.config.perception.vision is not None:
-        raise ConfigError(f"the teacher {reference!r} sees through the eye itself; distil from a privileged user")
     settings = dataclasses.replace(settings, teacher=pinned_teacher(settings.teacher or reference, teacher_folder))
     config = dataclasses.replace(config, distillation=settings)
-    environment = environment_config(config, teacher_user.config)  # refuses a teacher it cannot learn from
+    check_student(config, teacher_user.config, reference)
+    environment = environment_config(config, teacher_user.config)
     relearns = relearns_control(config, teacher_user.config)
-    if config.perception.target and not relearns:
-        raise ConfigError("the student observes the target directly (perception.target = true): nothing to distil")
-    if relearns and settings.learns == "target":
-        raise ConfigError('a student under absolute control learns the teacher\'s excitations: set learns = "actions"')
-    if relearns and not teacher_user.config.perception.proprioception:
-        raise ConfigError(
-            "the teacher does not observe its activations (perception.proprioception): its relative "
-            "actions cannot be turned into excitations"
-        )
 
     checkpoint = open_run(config, run_dir, resume)
     record_run(config, run_dir, teacher=settings.teacher)

@@ -136,11 +136,14 @@ def run_checker(
     return printed
 
 
-def check_train_config(task: dict[str, Any], *, timeout_s: float) -> dict[str, Any]:
-    """The resolved config of ``task``, as ``python -m sim.check_config`` prints it (see `run_checker`)."""
+def check_train_config(
+    task: dict[str, Any], *, timeout_s: float, teacher: tuple[str, dict[str, Any]] | None = None
+) -> dict[str, Any]:
+    """The resolved config of ``task``, as ``python -m sim.check_config`` prints it (see `run_checker`); with
+    ``teacher`` (a distillation's teacher, its name and config) checked against it too."""
     return run_checker(
         "sim.check_config",
-        task,
+        task if teacher is None else {"config": task, "teacher": {"name": teacher[0], "config": teacher[1]}},
         timeout_s=timeout_s,
         check="the config check",
         checker="the config checker",
@@ -148,15 +151,16 @@ def check_train_config(task: dict[str, Any], *, timeout_s: float) -> dict[str, A
     )
 
 
-def check_start(session: Session, owner_id: int, init_from: object, field: str = "training.init_from") -> None:
+def check_start(
+    session: Session, owner_id: int, init_from: object, field: str = "training.init_from"
+) -> dict[str, Any] | None:
     """A training's ``training.init_from`` (or a distillation's teacher, ``field``) must name a shipped user
     (``shipped:<name>``) or one of the owner's succeeded training jobs (its id), never a folder; the worker
-    finds the folder."""
+    finds the folder. The config that user was trained with, if one is named."""
     if init_from in (None, ""):
-        return
+        return None
     if isinstance(init_from, str) and init_from.startswith(trained_users.SHIPPED_PREFIX):
-        _shipped_user_config(init_from, field=field)
-        return
+        return _shipped_user_config(init_from, field=field)
     try:
         job_id = str(UUID(str(init_from)))
     except ValueError:
@@ -164,7 +168,7 @@ def check_start(session: Session, owner_id: int, init_from: object, field: str =
             f"{field}: name a shipped user as 'shipped:<name>' or one of your succeeded training jobs by "
             "its id, never a folder"
         ) from None
-    _succeeded_training(session, owner_id, job_id)
+    return dict(_succeeded_training(session, owner_id, job_id).config)
 
 
 def submit_train_job(
@@ -187,19 +191,21 @@ def submit_train_job(
     training = task.get("training")
     check_start(session, owner_id, training.get("init_from") if isinstance(training, dict) else None)
     distillation = task.get("distillation")
+    teacher = None
     if isinstance(distillation, dict):
         if not distillation.get("teacher"):
             raise JobRejected(
                 "distillation.teacher: name the user to learn from, a shipped user as 'shipped:<name>' or one of "
                 "your succeeded training jobs by its id"
             )
-        check_start(session, owner_id, distillation["teacher"], field="distillation.teacher")
+        teacher_config = check_start(session, owner_id, distillation["teacher"], field="distillation.teacher")
+        teacher = (str(distillation["teacher"]), teacher_config or {})
     device_id = None
     if device is not None:
         assert catalog is not None, "a training on a device needs the task catalog"
         device_id = str(device.id)
         task = _on_device(session, catalog, owner_id, task, device)
-    config = check_train_config(task, timeout_s=limits.check_timeout_s)
+    config = check_train_config(task, timeout_s=limits.check_timeout_s, teacher=teacher)
     if device_id is not None:
         # Only a check's stand-in: the worker names the run's own copy of the upload.
         config["task_params"].pop("device_path", None)

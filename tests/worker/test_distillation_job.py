@@ -13,11 +13,12 @@ from tests.worker.conftest import Stack
 
 
 def distillation(teacher: str, total_steps: int = 60) -> dict[str, Any]:
-    """A seeing pointing student of ``teacher`` (the shipped pointing user acts at 100 Hz)."""
+    """A seeing pointing student of ``teacher`` (the shipped pointing user acts at 20 Hz under absolute control)."""
     return {
         "task": "pointing",
         "task_params": {"targets_per_episode": 1},
-        "action_rate_hz": 100.0,
+        "action_rate_hz": 20.0,
+        "control": {"mode": "absolute"},
         "perception": {"target": False, "vision": {"channels": ["depth"]}},
         "ppo": {"n_envs": 2, "n_steps": 64, "batch_size": 64, "net_arch": [32, 32]},
         "training": {"total_steps": total_steps, "checkpoint_every_steps": 30},
@@ -58,4 +59,16 @@ def test_a_distillation_job_names_a_teacher_the_account_may_use(stack: Stack) ->
         }
         refused = client.post("/api/v1/jobs", json={"kind": "train", "task": restarted})
         assert refused.status_code == 422 and "drop training.init_from" in refused.json()["detail"]
+        # A student its teacher cannot teach is refused at once, saying what to change, not left to fail.
+        for change, detail in (
+            ({"action_rate_hz": 100.0}, "the teacher acts at 20 Hz, the student at 100 Hz (set action_rate_hz = 20)"),
+            ({"control": {"mode": "relative"}}, "the teacher's [control] differs from the student's"),
+        ):
+            mismatched = client.post(
+                "/api/v1/jobs", json={"kind": "train", "task": {**distillation("shipped:pointing"), **change}}
+            )
+            assert mismatched.status_code == 422 and detail in mismatched.json()["detail"], mismatched.text
+        seeing = client.post("/api/v1/jobs", json={"kind": "train", "task": distillation("shipped:pointing_vision")})
+        assert seeing.status_code == 422, seeing.text
+        assert "the teacher 'shipped:pointing_vision' sees through the eye itself" in seeing.json()["detail"]
         assert client.get("/api/v1/jobs").json()["total"] == before
