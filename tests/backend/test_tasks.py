@@ -64,12 +64,12 @@ def test_a_job_parameter_out_of_its_range_is_422_naming_it_and_the_rule(server: 
             )
             for name, (value, _) in bad.items()
         }
-        # The user's own minimum radius (0.05, the default) is above this maximum.
+        # The user's own minimum radius (0.01) is above this maximum.
         crossed = client.post(
             "/api/v1/jobs",
             json={
                 "kind": "evaluate",
-                "task": {"user": "shipped:pointing", "task_params": {"target_radius_max_m": 0.03}},
+                "task": {"user": "shipped:pointing", "task_params": {"target_radius_max_m": 0.005}},
             },
         )
         grid = client.post(
@@ -83,7 +83,7 @@ def test_a_job_parameter_out_of_its_range_is_422_naming_it_and_the_rule(server: 
         assert error["msg"].startswith(message) and error["input"] == value
     assert crossed.status_code == 422
     assert crossed.json()["detail"][0]["loc"][-2:] == ["task_params", "target_radius_max_m"]
-    assert crossed.json()["detail"][0]["msg"] == "target_radius_min_m must not exceed target_radius_max_m (0.05 > 0.03)"
+    assert crossed.json()["detail"][0]["msg"] == "target_radius_min_m must not exceed target_radius_max_m (0.01 > 0.005)"
     assert grid.status_code == 422
     assert grid.json()["detail"][0]["msg"] == "must be one of the pointing task's variants: random, iso, device"
     assert queued == 0

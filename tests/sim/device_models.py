@@ -1,5 +1,6 @@
-"""Interactive devices written as MJCF for the tests (not from ``sim/assets``): a panel of spring buttons under a
-colour display, a keypad, a slider and a thumb stick. Each faces the user (-x); a button is pushed along +x."""
+"""Devices written as MJCF for the tests (not from ``sim/assets``): a panel of spring buttons under a colour display,
+a keypad, a slider, a thumb stick and a plate of pointing targets. Each faces the user (-x); a button is pushed
+along +x."""
 
 from __future__ import annotations
 
@@ -87,6 +88,23 @@ def stick_panel() -> str:
         <geom name="stick_handle" type="capsule" fromto="0 0 0 0 0 0.04" size="0.008" mass="0.01"/>
       </body>
     </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def target_panel(columns: int, rows: int, radius_m: float, spacing_m: float) -> str:
+    """A plate of ``columns`` × ``rows`` pointing targets (sites ``target_<n>``, row by row from the top left as the
+    user sees it), ``spacing_m`` apart, just in front of the plate."""
+    sites = "".join(
+        f'\n    <site name="target_{index + 1}" pos="-0.012 {((columns - 1) / 2 - index % columns) * spacing_m:.4f} '
+        f'{((rows - 1) / 2 - index // columns) * spacing_m:.4f}" size="{radius_m}" rgba="0.2 0.4 0.8 1"/>'
+        for index in range(columns * rows)
+    )
+    half_width, half_height = columns * spacing_m / 2 + 0.025, rows * spacing_m / 2 + 0.025
+    return f"""<mujoco model="test target panel">
+  <worldbody>
+    <geom name="plate" type="box" size="0.01 {half_width:.4f} {half_height:.4f}" rgba="0.85 0.85 0.88 1"/>{sites}
   </worldbody>
 </mujoco>
 """
