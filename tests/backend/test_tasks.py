@@ -82,8 +82,9 @@ def test_a_job_parameter_out_of_its_range_is_422_naming_it_and_the_rule(server: 
         assert error["loc"] == ["body", "evaluate", "task", "task_params", name]
         assert error["msg"].startswith(message) and error["input"] == value
     assert crossed.status_code == 422
-    assert crossed.json()["detail"][0]["loc"][-2:] == ["task_params", "target_radius_max_m"]
-    assert crossed.json()["detail"][0]["msg"] == "target_radius_min_m must not exceed target_radius_max_m (0.01 > 0.005)"
+    (crossing,) = crossed.json()["detail"]
+    assert crossing["loc"][-2:] == ["task_params", "target_radius_max_m"]
+    assert crossing["msg"] == "target_radius_min_m must not exceed target_radius_max_m (0.01 > 0.005)"
     assert grid.status_code == 422
     assert grid.json()["detail"][0]["msg"] == "must be one of the pointing task's variants: random, iso, device"
     assert queued == 0
