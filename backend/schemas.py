@@ -64,6 +64,11 @@ class DeviceSummary(BaseModel):
         default_factory=list,
         description="Its interactive elements: buttons, switches, knobs, sliders, sticks and displays.",
     )
+    site_radii_m: list[float] = Field(
+        default_factory=list,
+        description="Each named site's radius (its first size) in the order of sites: a target site's radius. "
+        "Empty for a device uploaded before radii were listed.",
+    )
 
 
 class DeviceOut(BaseModel):

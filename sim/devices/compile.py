@@ -45,6 +45,8 @@ class DeviceSummary:
     """Upper corner of that box."""
     elements: tuple[Element, ...] = ()
     """Its interactive elements (buttons, switches, knobs, sliders, sticks, displays; :mod:`.elements`)."""
+    site_radii_m: tuple[float, ...] = ()
+    """Each named site's radius (its first size), in the order of :attr:`sites`: a target site's radius."""
 
     def to_dict(self) -> dict[str, Any]:
         summary = asdict(self)
@@ -63,6 +65,8 @@ class DeviceSummary:
             bbox_max_m=tuple(summary["bbox_max_m"]),
             # Devices uploaded before elements were found have none listed.
             elements=tuple(Element.from_dict(element) for element in summary.get("elements", ())),
+            # Nor radii before they were listed.
+            site_radii_m=tuple(summary.get("site_radii_m", ())),
         )
 
 
@@ -93,15 +97,17 @@ def compile_model(files: dict[str, bytes], main: str) -> tuple[Any, Any, DeviceS
     centers = data.geom_xpos[finite] + np.einsum("gij,gj->gi", rotations, model.geom_aabb[finite, :3])
     half_extents = np.einsum("gij,gj->gi", np.abs(rotations), model.geom_aabb[finite, 3:])
     low, high = (centers - half_extents).min(axis=0), (centers + half_extents).max(axis=0)
+    named_sites = [i for i in range(model.nsite) if model.site(i).name]
     summary = DeviceSummary(
         bodies=model.nbody - 1,
         geoms=model.ngeom,
-        sites=tuple(name for name in (model.site(i).name for i in range(model.nsite)) if name),
+        sites=tuple(model.site(i).name for i in named_sites),
         joints=model.njnt,
         meshes=model.nmesh,
         bbox_min_m=(float(low[0]), float(low[1]), float(low[2])),
         bbox_max_m=(float(high[0]), float(high[1]), float(high[2])),
         elements=find_elements(model),
+        site_radii_m=tuple(float(model.site_size[i, 0]) for i in named_sites),
     )
     from sim.body import BodyConfig
 

@@ -107,6 +107,7 @@ def test_upload_of_a_valid_device_returns_its_summary(server: Server, alice: str
     assert device["size_bytes"] == len(BUTTON_XML)
     summary = device["summary"]
     assert summary["sites"] == ["target", "rim"]
+    assert summary["site_radii_m"] == pytest.approx([0.005, 0.002])
     assert (summary["bodies"], summary["geoms"], summary["joints"], summary["meshes"]) == (2, 2, 1, 0)
     assert summary["bbox_min_m"] == pytest.approx([-0.05, -0.05, 0.09])
     assert summary["bbox_max_m"] == pytest.approx([0.05, 0.05, 0.12])

@@ -95,11 +95,15 @@ def test_single_xml_gives_counts_site_names_and_bounding_box():
     summary = validate_device("panel.xml", PANEL_XML)
     assert (summary.bodies, summary.geoms, summary.joints, summary.meshes) == (1, 2, 1, 0)
     assert summary.sites == ("button_a", "button_b")
+    assert summary.site_radii_m == pytest.approx((0.005, 0.005))  # MuJoCo's default site size
     # The floor plane is left out of the box.
     assert summary.bbox_min_m == pytest.approx((0.3, -0.1, 0.95))
     assert summary.bbox_max_m == pytest.approx((0.7, 0.1, 1.05))
     assert json.loads(json.dumps(summary.to_dict()))["sites"] == ["button_a", "button_b"]
     assert DeviceSummary.from_dict(summary.to_dict()) == summary
+    # A device stored before radii were listed reads with none.
+    older = {key: value for key, value in summary.to_dict().items() if key != "site_radii_m"}
+    assert DeviceSummary.from_dict(older).site_radii_m == ()
 
 
 def test_zip_with_meshes_texture_and_include_compiles():

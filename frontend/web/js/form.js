@@ -5,11 +5,9 @@ import { detailLines } from './api.js';
 import { field, h, replace, uniqueId } from './dom.js';
 import { shortId } from './format.js';
 import { boundsOf, defaultPlacement, findTask, parameterFields, placementSchema, plainText } from './schema.js';
+import { DEFAULT_TASK, taskOf } from './users.js';
 
-/** A run config's task when it names none (as sim's RunConfig), and the task the forms train users for. */
-export const DEFAULT_TASK = 'pointing';
-/** The task a trained user was trained for. */
-export const taskOf = (user) => user?.config?.task ?? DEFAULT_TASK;
+export { DEFAULT_TASK, taskOf };
 
 export function numberInput(value, attributes = {}) {
   return h('input', { type: 'number', inputmode: 'decimal', value: String(value ?? ''), ...attributes });

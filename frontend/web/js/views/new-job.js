@@ -19,6 +19,7 @@ import {
 } from '../form.js';
 import { DEVICE_VARIANT, TARGET_SITE_PREFIX, findTask, propertiesOf, requestLimits, trainingVariants } from '../schema.js';
 import { navigate, notice } from '../ui.js';
+import { deviceUser } from '../users.js';
 import { validateEvaluateTask, validateTrainTask } from '../validate.js';
 
 const DEFAULT_TOTAL_STEPS = 1_000_000;
@@ -103,9 +104,14 @@ function buildForm({ users, devices, tasks, limits, query }) {
   const preselected = query.get('user');
   if (preselected && users.some((user) => user.id === preselected)) userSelect.value = preselected;
   else if (query.get('device')) {
-    // On a device, its look matters: a shipped user that sees, where one exists for a task that takes devices.
-    const seeing = users.find((user) => user.source === 'shipped' && user.perception === 'vision' && findTask(tasks, taskOf(user))?.takes_devices);
-    if (seeing) userSelect.value = seeing.id;
+    // On a device its look matters: a shipped user that sees, unless it never learnt targets as small as the device's.
+    const { user, why } = deviceUser(users, tasks, devices.find((device) => device.id === query.get('device')));
+    if (user) userSelect.value = user.id;
+    if (why) {
+      const note = h('p', { class: 'hint user-choice' }, why);
+      fields.user.append(note);
+      userSelect.addEventListener('change', () => note.remove(), { once: true });
+    }
   }
 
   // Device and its placement: evaluated on, or (a device with elements) trained on.
