@@ -199,7 +199,8 @@ def submit_train_job(
                 "your succeeded training jobs by its id"
             )
         teacher_config = check_start(session, owner_id, distillation["teacher"], field="distillation.teacher")
-        teacher = (str(distillation["teacher"]), teacher_config or {})
+        assert teacher_config is not None, "a named teacher has the config it was trained with"
+        teacher = (str(distillation["teacher"]), teacher_config)
     device_id = None
     if device is not None:
         assert catalog is not None, "a training on a device needs the task catalog"
