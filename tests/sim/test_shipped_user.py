@@ -21,16 +21,16 @@ def test_every_task_has_a_shipped_user(name):
 @pytest.mark.slow
 def test_shipped_pointing_user_points_at_small_targets_anywhere_within_reach(tmp_path):
     # `simuser evaluate pointing --episodes 100`: its own rate (20 Hz) and task, 1-15 cm radii log-uniform, 35-65 cm
-    # ahead and 30 cm each way. Seed 0 chose no run or checkpoint; measured there: 96.25 % of 400 targets, 89.2 %
-    # under 2 cm, a = -0.144 s, b = 0.224 s/bit, R² = 0.891 (seeds 1000-5000: 94.0-96.25 %, 83.2-89.5 %, R²
-    # 0.908-0.947). The user shipped before it, trained on 5-15 cm targets on one plane, hit no 1.5 cm key.
+    # ahead and 30 cm each way. Seed 0 chose no run or checkpoint; measured there: 96.75 % of 400 targets, 91.2 %
+    # under 2 cm, a = -0.159 s, b = 0.229 s/bit, R² = 0.904 (seeds 1000-5000: 95.5-97.25 %, 84.9-93.0 %, R²
+    # 0.903-0.946). The user shipped before it, trained on 5-15 cm targets on one plane, hit no 1.5 cm key.
     summary = evaluate("pointing", tmp_path, episodes=100, seed=0)
     assert (summary["rate_hz"], summary["trained_rate_hz"], summary["trials"]) == (20.0, 20.0, 400)
-    assert summary["success_rate"] >= 0.93
+    assert summary["success_rate"] >= 0.95
     smallest = summary["by_radius_band"][0]
-    assert smallest["band"] == "under 2 cm" and smallest["trials"] > 50 and smallest["success_rate"] >= 0.8
+    assert smallest["band"] == "under 2 cm" and smallest["trials"] > 50 and smallest["success_rate"] >= 0.85
     assert summary["fitts"]["b_s_per_bit"] > 0
-    assert summary["fitts"]["r_squared"] >= 0.85
+    assert summary["fitts"]["r_squared"] >= 0.88
     assert summary["joint_angles_deg"]["elbow_flexion"]["median"] > 20.0
 
 
