@@ -619,11 +619,7 @@ def required_episodes(
     if not sd > 0:
         raise ValueError(f"the pilot {pilot.name!r}'s episodes all have the same mean trial time, so there is no SD")
     effect = detectable_difference_s / sd
-    solver = TTestPower()
-    if solver.power(effect_size=effect, nobs=MIN_STUDY_EPISODES, alpha=alpha) >= power:
-        episodes = MIN_STUDY_EPISODES  # solve_power finds no root below the smallest sample
-    else:
-        episodes = math.ceil(solver.solve_power(effect_size=effect, alpha=alpha, power=power, alternative="two-sided"))
+    episodes = _paired_t_test_episodes(effect, alpha, power)
     sentence = (
         f"To detect a difference of {format_amount(detectable_difference_s * 1000, 'ms', '.0f')} in mean trial time "
         f"(paired t-test over episodes, α = {alpha:g}, power {power:g}), a study needs {episodes} episodes per "
@@ -640,3 +636,23 @@ def required_episodes(
         "pilot_episodes": len(per_episode),
         "sentence": sentence,
     }
+
+
+def _paired_t_test_episodes(effect: float, alpha: float, power: float) -> int:
+    """The smallest number of episodes at which a two-sided paired t-test at ``alpha`` reaches ``power`` for d_z.
+
+    The two-sided test's power is the chance the t statistic passes +t(α/2) plus the chance it falls below
+    −t(α/2). For d_z > 0 the second term is below Φ(−t(α/2) − d_z·√n), under 1e-6 wherever the power is 0.5 or
+    more, and scipy's noncentral t returns NaN for it once d_z·√n is large (a consistent pilot and a generous
+    difference), which would leave ``solve_power`` without a root. So the power solved for is the first term
+    alone: statsmodels' one-sided ("larger") power at α/2, which gives the two-sided sample size to within 1e-4
+    of an episode where both can be evaluated.
+    """
+    solver = TTestPower()
+    one_sided = {"effect_size": effect, "alpha": alpha / 2, "alternative": "larger"}
+    if solver.power(nobs=MIN_STUDY_EPISODES, **one_sided) >= power:
+        return MIN_STUDY_EPISODES  # solve_power finds no root below the smallest sample
+    episodes = float(solver.solve_power(power=power, **one_sided))
+    if not math.isfinite(episodes):
+        raise ValueError(f"statsmodels found no sample size for d_z = {effect:.3g} at α = {alpha:g}, power {power:g}")
+    return math.ceil(episodes)

@@ -290,6 +290,22 @@ def test_required_episodes_is_ttest_powers_answer_and_grows_as_the_difference_sh
     assert required_episodes(pilot, 100.0)["episodes"] == 2  # a huge difference: the t-test's smallest sample
 
 
+def test_required_episodes_answers_for_a_consistent_pilot_where_the_two_sided_power_is_nan() -> None:
+    # A precise user's episodes differ by a few ms: d_z reaches 5-50, where scipy's noncentral t gives NaN for the
+    # two-sided test's opposite tail (the power at 2 episodes is then NaN and solve_power finds no root).
+    trials = synthetic_trials(1, episodes=6)
+    per_episode = trials.groupby("episode")["trial_time_s"].transform("mean")
+    trials["trial_time_s"] = 0.8 + (trials["trial_time_s"] - per_episode) * 0.01 + trials["episode"] * 0.01
+    pilot = condition("steady", trials)
+    sd = pilot.trials.groupby("episode")["trial_time_s"].mean().std(ddof=1)
+    assert 0.005 < sd < 0.05
+    sizes = [required_episodes(pilot, d)["episodes"] for d in (0.5, 0.2, 0.1, 0.05, 0.02, 0.01)]
+    assert sizes == sorted(sizes) and sizes[0] == 2 and sizes[-1] > 2
+    for difference in (0.02, 0.01):  # where the two-sided solution is computable, it is the same sample size
+        expected = TTestPower().solve_power(effect_size=difference / sd, alpha=0.05, power=0.8)
+        assert required_episodes(pilot, difference)["episodes"] == math.ceil(expected)
+
+
 def test_required_episodes_refuses_bad_input() -> None:
     pilot = condition("pilot", synthetic_trials(1, episodes=12))
     for difference in (0.0, -0.05, math.nan):

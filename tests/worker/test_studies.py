@@ -200,8 +200,9 @@ def test_the_power_estimate_uses_a_pilots_between_episode_variance(stack: Stack)
         query = {"pilot": pilot["id"], "difference_ms": 100}
         small = client.get("/api/v1/studies/power", params=query)
         assert small.status_code == 200, small.text
-        large = client.get("/api/v1/studies/power", params={**query, "difference_ms": 400}).json()
-        estimate = small.json()
+        large_response = client.get("/api/v1/studies/power", params={**query, "difference_ms": 400})
+        assert large_response.status_code == 200, large_response.text
+        estimate, large = small.json(), large_response.json()
         assert estimate["pilot_episodes"] == 4 and estimate["sd_s"] > 0
         # A smaller difference needs more episodes; the sentence says how many.
         assert estimate["episodes"] >= large["episodes"] >= 2
