@@ -21,14 +21,14 @@ def test_every_task_has_a_shipped_user(name):
 @pytest.mark.slow
 def test_shipped_pointing_user_points_at_small_targets_anywhere_within_reach(tmp_path):
     # `simuser evaluate pointing --episodes 100`: its own rate (20 Hz) and task, 1-15 cm radii log-uniform, 35-65 cm
-    # ahead and 30 cm each way. Seed 0 chose no run or checkpoint; measured there: 97.25 % of 400 targets, 93.1 %
-    # under 2 cm, a = -0.097 s, b = 0.195 s/bit, R² = 0.909 (seeds 1000-5000: 95.75-97.75 %, 86.0-94.0 %, R²
-    # 0.902-0.947). The user shipped before it, trained on 5-15 cm targets on one plane, hit no 1.5 cm key.
+    # ahead and 30 cm each way. Seed 0 chose no run or checkpoint; measured there: 97.5 % of 400 targets, 93.1 %
+    # under 2 cm, a = -0.098 s, b = 0.194 s/bit, R² = 0.900 (seeds 1000-5000: 96.5-98.5 %, 89.5-96.5 %, R²
+    # 0.909-0.951). The user shipped before it, trained on 5-15 cm targets on one plane, hit no 1.5 cm key.
     summary = evaluate("pointing", tmp_path, episodes=100, seed=0)
     assert (summary["rate_hz"], summary["trained_rate_hz"], summary["trials"]) == (20.0, 20.0, 400)
     assert summary["success_rate"] >= 0.95
     smallest = summary["by_radius_band"][0]
-    assert smallest["band"] == "under 2 cm" and smallest["trials"] > 50 and smallest["success_rate"] >= 0.85
+    assert smallest["band"] == "under 2 cm" and smallest["trials"] > 50 and smallest["success_rate"] >= 0.88
     assert summary["fitts"]["b_s_per_bit"] > 0
     assert summary["fitts"]["r_squared"] >= 0.88
     assert summary["joint_angles_deg"]["elbow_flexion"]["median"] > 20.0
@@ -36,11 +36,11 @@ def test_shipped_pointing_user_points_at_small_targets_anywhere_within_reach(tmp
 
 #: Plates of targets the issue names (grid, radius and spacing; placement from the shoulder, forward/left/up in m;
 #: MJCF euler angles in degrees), and what the shipped user must hit on seed 0. Measured there over 20 episodes of
-#: 4 targets: 100 %, 70 % and 100 %. The desk panel is below issue 15's 90 %: the keys nearest the body and lowest
+#: 4 targets: 100 %, 73.75 % and 100 %. The desk panel is below issue 15's 90 %: the keys nearest the body and lowest
 #: are missed; its bound keeps what the user does (the user shipped before: none of 80).
 PANELS = {
     "keypad of 1.5 cm keys, upright 50 cm ahead": ((3, 4, 0.015, 0.07), (0.50, -0.10, 0.0), (0.0, 0.0, 0.0), 0.9),
-    "the keypad as a desk panel tilted 45 degrees": ((3, 4, 0.015, 0.07), (0.45, -0.15, -0.20), (0.0, 45.0, 0.0), 0.5),
+    "the keypad as a desk panel tilted 45 degrees": ((3, 4, 0.015, 0.07), (0.45, -0.15, -0.20), (0.0, 45.0, 0.0), 0.6),
     "wall kiosk of six 2.5 cm targets": ((3, 2, 0.025, 0.12), (0.60, -0.10, 0.15), (0.0, 0.0, 0.0), 0.9),
 }
 
