@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from sim.body import INDEPENDENT_JOINTS
 from sim.bounds import bounded, check_bounds
 from sim.control import ControlConfig
 from sim.perception import VisionConfig
@@ -164,6 +165,40 @@ optimiser's state, megabytes apiece."""
 
 
 @dataclass(frozen=True)
+class StartPostureSettings:
+    """Training episodes that start with the arm away from rest (hanging, the elbow straight), each joint's
+    angle drawn uniformly between two bounds. Every episode starts at rest otherwise, and so does every
+    evaluation: a policy sees only the postures its own movements lead to, and one that never goes into a
+    posture (the upper arm behind the body, which targets near and below the shoulder need) cannot learn
+    what that posture is good for. A joint whose bounds are equal keeps its rest angle."""
+
+    share: float = bounded(0.0, at_least=0, at_most=1)
+    """Share of the training episodes that start so (0: none, the paper's)."""
+    elv_angle_deg: tuple[float, ...] = bounded((0.0, 0.0), at_least=-180, at_most=180)
+    """The plane of elevation: 0 the arm raised sideways, 90 forwards, negative behind the body."""
+    shoulder_elv_deg: tuple[float, ...] = bounded((0.0, 0.0), at_least=-180, at_most=180)
+    shoulder_rot_deg: tuple[float, ...] = bounded((0.0, 0.0), at_least=-180, at_most=180)
+    elbow_flexion_deg: tuple[float, ...] = bounded((0.0, 0.0), at_least=-180, at_most=180)
+    pro_sup_deg: tuple[float, ...] = bounded((0.0, 0.0), at_least=-180, at_most=180)
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
+        for joint in INDEPENDENT_JOINTS:
+            bounds = getattr(self, f"{joint}_deg")
+            if len(bounds) != 2 or bounds[0] > bounds[1]:
+                raise ValueError(f"start_posture.{joint}_deg takes two angles, the lower first, not {list(bounds)}")
+
+    def ranges_rad(self) -> dict[str, tuple[float, float]]:
+        """Each joint whose bounds differ, with its bounds in radians."""
+        ranges = {}
+        for joint in INDEPENDENT_JOINTS:
+            low, high = getattr(self, f"{joint}_deg")
+            if low != high:
+                ranges[joint] = (math.radians(low), math.radians(high))
+        return ranges
+
+
+@dataclass(frozen=True)
 class TrainingSettings:
     total_steps: int = bounded(3_000_000, at_least=0, at_most=1_000_000_000)
     """Environment steps to train for; 0 with ``init_from`` writes the source user as this run's policy."""
@@ -190,6 +225,8 @@ class TrainingSettings:
     between tasks, its position and radius); everything else this run observes starts with zero weight,
     so the run starts out acting as the source user does. The value function and the return
     statistics start fresh: the rewards differ."""
+    start_posture: StartPostureSettings = StartPostureSettings()
+    """Training episodes that start away from the arm at rest (``[training.start_posture]``)."""
 
     def __post_init__(self) -> None:
         check_bounds(self)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -87,6 +87,9 @@ class SimUserEnv(gym.Env):
         eye: eye camera placement; default: the paper's, with the size and field of view ``vision`` asks for.
         initial_qpos_noise_rad: uniform noise on the five joint angles at reset.
         initial_activation_max: activations start uniform in [0, this].
+        start_posture_share: share of the episodes whose joint angles start drawn uniformly within
+            ``start_posture_range_rad`` (joint name, e.g. ``"elv_angle"``: lower and upper angle) instead of at rest
+            with ``initial_qpos_noise_rad``; a joint it does not name starts at rest.
     """
 
     metadata = {"render_modes": []}  # noqa: RUF012  (gymnasium declares it per instance)
@@ -109,6 +112,8 @@ class SimUserEnv(gym.Env):
         eye: EyeConfig | None = None,
         initial_qpos_noise_rad: float = 0.05,
         initial_activation_max: float = 0.05,
+        start_posture_share: float = 0.0,
+        start_posture_range_rad: Mapping[str, tuple[float, float]] | None = None,
     ):
         entry = task_entry(task)
         self.task_name = task
@@ -119,6 +124,11 @@ class SimUserEnv(gym.Env):
         self.body_config = body
         self.initial_qpos_noise_rad = initial_qpos_noise_rad
         self.initial_activation_max = initial_activation_max
+        self.start_posture_share = start_posture_share
+        self._start_ranges = dict(start_posture_range_rad or {})
+        unknown = sorted(set(self._start_ranges) - set(INDEPENDENT_JOINTS))
+        if unknown:
+            raise ValueError(f"start_posture_range_rad names unknown joints: {unknown}; valid: {INDEPENDENT_JOINTS}")
 
         vision_config = entry.default_vision if vision is True else (vision or None)
         if eye is None:
@@ -196,10 +206,15 @@ class SimUserEnv(gym.Env):
 
     def _initial_posture(self) -> None:
         m, state, rng = self.model, self.physics.state, self.np_random
-        for joint in self._independent:
+        # Drawn only when some episodes start away from rest, so that the others keep their seeded draws.
+        away = bool(self.start_posture_share) and rng.random() < self.start_posture_share
+        for name, joint in zip(INDEPENDENT_JOINTS, self._independent, strict=True):
             address = joint.qposadr[0]
-            noise = rng.uniform(-self.initial_qpos_noise_rad, self.initial_qpos_noise_rad)
-            state.qpos[address] = np.clip(m.qpos0[address] + noise, *m.jnt_range[joint.id])
+            if away and name in self._start_ranges:
+                angle = rng.uniform(*self._start_ranges[name])
+            else:
+                angle = m.qpos0[address] + rng.uniform(-self.initial_qpos_noise_rad, self.initial_qpos_noise_rad)
+            state.qpos[address] = np.clip(angle, *m.jnt_range[joint.id])
         for dependent, independent, poly in self._couplings:
             x = state.qpos[independent] - m.qpos0[independent]
             state.qpos[dependent] = m.qpos0[dependent] + np.polynomial.polynomial.polyval(x, poly)

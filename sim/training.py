@@ -56,8 +56,12 @@ METRICS = "metrics.jsonl"
 
 
 # -- environments ----------------------------------------------------------------------------
-def make_env(config: RunConfig, action_rate_hz: float | None = None, task_params: dict | None = None) -> SimUserEnv:
+def make_env(
+    config: RunConfig, action_rate_hz: float | None = None, task_params: dict | None = None, *, training: bool = False
+) -> SimUserEnv:
+    """The run's environment; ``training``: with its training-only start postures (evaluations start at rest)."""
     perception = config.perception
+    start = config.training.start_posture
     return SimUserEnv(
         task=config.task,
         task_config=config.task_config(task_params),
@@ -70,15 +74,16 @@ def make_env(config: RunConfig, action_rate_hz: float | None = None, task_params
         stateful=perception.stateful,
         control=config.control,
         action_rate_hz=action_rate_hz or config.action_rate_hz,
+        start_posture_share=start.share if training else 0.0,
+        start_posture_range_rad=start.ranges_rad(),
     )
 
 
 def make_vec_env(config: RunConfig, n_envs: int | None = None, threads: int = 0) -> BatchVecEnv:
     """The run's vectorised env, its physics on ``threads`` threads (0: all CPUs)."""
     params = {**config.task_params, **Curriculum(config.curriculum).params_at(0)}
-    vec = BatchVecEnv(
-        [lambda: make_env(config, task_params=params) for _ in range(n_envs or config.ppo.n_envs)], nthread=threads
-    )
+    envs = [lambda: make_env(config, task_params=params, training=True) for _ in range(n_envs or config.ppo.n_envs)]
+    vec = BatchVecEnv(envs, nthread=threads)
     vec.seed(config.training.seed)
     return vec
 
