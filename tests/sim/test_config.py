@@ -12,6 +12,7 @@ from sim.config import (
     PerceptionSettings,
     PPOSettings,
     RunConfig,
+    StartPostureSettings,
     TrainingSettings,
     dump_config,
     from_mapping,
@@ -77,6 +78,11 @@ total_steps = 1000
         ("[ppo]\nbatch_size = 100000", "batch_size must not exceed"),
         ("[[curriculum]]\nstep = 0\n[curriculum.task_params]\nsize = 1", r"unknown task parameter\(s\) \['size'\]"),
         ("x = ", "is not valid TOML"),
+        (
+            "[training.start_posture]\nelbow_flexion_deg = [90, 10]",
+            r"start_posture.elbow_flexion_deg takes two angles, the lower first, not \[90.0, 10.0\]",
+        ),
+        ("[training.start_posture]\nshare = 1.5", "share"),
     ],
 )
 def test_bad_configs_are_rejected_with_a_clear_message(tmp_path, text, message):
@@ -235,7 +241,8 @@ def _numeric(annotation) -> bool:
 
 
 CONFIG_CLASSES = [
-    RunConfig, PerceptionSettings, VisionConfig, ControlConfig, PPOSettings, TrainingSettings, CurriculumPoint,
+    RunConfig, PerceptionSettings, VisionConfig, ControlConfig, PPOSettings, TrainingSettings, StartPostureSettings,
+    CurriculumPoint,
     *(entry.config_class for entry in TASKS.values()),
 ]  # fmt: skip
 

@@ -5,12 +5,14 @@ from gymnasium.utils.env_checker import check_env as gymnasium_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import sim  # noqa: F401  (registers the environments)
-from sim.body import MUSCLES
+from sim.body import MUSCLES, joint_name
+from sim.config import RunConfig, StartPostureSettings, TrainingSettings
 from sim.control import ControlConfig
 from sim.env import SimUserEnv
 from sim.perception import VisionConfig
-from sim.scene import EyeConfig
+from sim.scene import BODY_PREFIX, EyeConfig
 from sim.tasks.pointing.task import PointingConfig
+from sim.training import make_env
 
 
 def rollout(env, seed, steps=60):
@@ -295,3 +297,48 @@ def test_target_perception_from_eye_and_fingertip_appends_the_fingertips_offset(
     offset = env.task.target_position - env.data.site_xpos[env._fingertip]
     np.testing.assert_allclose(obs["target"][4:], offset, atol=1e-6)
     np.testing.assert_allclose(obs["target"][:3], env.task.target_position - env.data.cam("eye").xpos, atol=1e-6)
+
+
+def joint_angles(env, names=("elv_angle", "shoulder_elv", "shoulder_rot", "elbow_flexion")):
+    return {name: float(env.data.qpos[env.model.joint(BODY_PREFIX + joint_name(name)).qposadr[0]]) for name in names}
+
+
+def test_start_postures_draw_the_named_joints_within_their_bounds_and_start_the_others_at_rest():
+    ranges = {"elv_angle": (-1.2, -0.4), "shoulder_elv": (0.2, 0.6), "elbow_flexion": (1.0, 2.0)}
+    env = SimUserEnv(vision=False, start_posture_share=1.0, start_posture_range_rad=ranges)
+    drawn = []
+    for seed in range(30):
+        env.reset(seed=seed)
+        angles = joint_angles(env)
+        for name, (low, high) in ranges.items():
+            assert low <= angles[name] <= high, (name, angles[name])
+        assert abs(angles["shoulder_rot"]) <= env.initial_qpos_noise_rad + 1e-9
+        drawn.append(angles["elbow_flexion"])
+    assert np.std(drawn) > 0.2  # spread over the bounds, not one posture
+    half = SimUserEnv(vision=False, start_posture_share=0.5, start_posture_range_rad=ranges)
+    away = []
+    for seed in range(200):
+        half.reset(seed=seed)
+        away.append(joint_angles(half)["elbow_flexion"] >= 1.0)
+    assert 0.4 < np.mean(away) < 0.6
+
+
+def test_without_start_postures_the_seeded_resets_are_unchanged():
+    plain = SimUserEnv(vision=False)
+    idle = SimUserEnv(vision=False, start_posture_share=0.0, start_posture_range_rad={"elbow_flexion": (1.0, 2.0)})
+    for seed in (0, 1):
+        a, b = plain.reset(seed=seed)[0], idle.reset(seed=seed)[0]
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key])
+    with pytest.raises(ValueError, match="unknown joints: \\['wrist'\\]"):
+        SimUserEnv(vision=False, start_posture_range_rad={"wrist": (0.0, 1.0)})
+
+
+def test_a_runs_start_postures_are_for_training_its_evaluations_start_at_rest():
+    posture = StartPostureSettings(share=1.0, elbow_flexion_deg=(60.0, 120.0))
+    config = RunConfig(training=TrainingSettings(start_posture=posture))
+    training, evaluation = make_env(config, training=True), make_env(config)
+    training.reset(seed=3)
+    evaluation.reset(seed=3)
+    assert np.radians(60) <= joint_angles(training)["elbow_flexion"] <= np.radians(120)
+    assert abs(joint_angles(evaluation)["elbow_flexion"]) <= evaluation.initial_qpos_noise_rad + 1e-9
