@@ -127,6 +127,10 @@ class PPOSettings:
     (by the training's step count, so a resumed run continues the same schedule). PPO leaves the noise where
     the gradient puts it, and a noise too large to stay inside a 1 cm target teaches the mean nothing about
     staying there."""
+    log_std_restart: float | None = bounded(None, at_least=-10, at_most=2)
+    """With ``training.init_from``: every action's log standard deviation starts at this instead of where the
+    start user's training left it (empty: where it was), so that a user whose noise has fallen to a few percent
+    of the action range explores again; ``log_std_ceiling`` brings it back down over the run."""
     value_warmup_steps: int = bounded(0, at_least=0, at_most=1_000_000_000)
     """For this many steps from the start of a training, PPO's updates move only the value function (its own
     layers; the encoder it shares with the policy stays as it is), so that a policy taken from elsewhere (a
@@ -324,6 +328,11 @@ class RunConfig:
             self.task_config({**self.task_params, **point.task_params})
         if self.ppo.batch_size > self.ppo.n_envs * self.ppo.n_steps:
             raise ConfigError("ppo.batch_size must not exceed ppo.n_envs * ppo.n_steps")
+        if self.ppo.log_std_restart is not None and not self.training.init_from:
+            raise ConfigError(
+                "ppo.log_std_restart restarts the noise of a trained start (training.init_from); "
+                "a run from scratch sets its noise with ppo.log_std_init"
+            )
         if self.distillation is not None and self.training.init_from:
             raise ConfigError(
                 "a [distillation] student starts fresh and learns from its teacher: drop training.init_from"

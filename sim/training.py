@@ -613,6 +613,9 @@ def train(
             initialise_from(
                 model, env, config.training.init_from, config.training.init_partial, init_folder, task=config.task
             )
+            if config.ppo.log_std_restart is not None:
+                with torch.no_grad():
+                    cast(torch.Tensor, model.policy.log_std).fill_(config.ppo.log_std_restart)
     curriculum = CurriculumCallback(Curriculum(config.curriculum))
     episodes = EpisodeStatsCallback(task_entry(config.task).trial_events)
     stopper = StopCallback(stop or threading.Event())
