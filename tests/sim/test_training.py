@@ -278,6 +278,27 @@ def test_the_exploration_ceiling_falls_with_the_steps_and_caps_every_actions_noi
     assert float(final.policy.log_std.detach().max()) <= last_ceiling + 0.05
 
 
+def test_a_run_from_a_trained_user_may_restart_its_noise_and_keeps_everything_else(tmp_path):
+    source = tmp_path / "source"
+    train(dataclasses.replace(tiny_config(total_steps=ROLLOUT), ppo=dataclasses.replace(tiny_config().ppo,
+          log_std_init=-3.0)), source)  # fmt: skip
+    base = tiny_config()
+    config = dataclasses.replace(
+        base,
+        ppo=dataclasses.replace(base.ppo, log_std_init=-3.0, log_std_restart=-1.25),
+        training=dataclasses.replace(base.training, total_steps=0, init_from=str(source)),
+    )
+    train(config, tmp_path / "restarted")
+    trained, restarted = (PPO.load(folder / "policy.zip", device="cpu") for folder in (source, tmp_path / "restarted"))
+    assert float(trained.policy.log_std.detach().max()) < -2.5
+    assert torch.equal(restarted.policy.log_std.detach(), torch.full_like(restarted.policy.log_std, -1.25))
+    for name, weights in trained.policy.state_dict().items():
+        if name != "log_std":
+            assert torch.equal(weights, restarted.policy.state_dict()[name]), name
+    with pytest.raises(ConfigError, match=r"log_std_restart restarts the noise of a trained start"):
+        dataclasses.replace(base, ppo=dataclasses.replace(base.ppo, log_std_restart=-1.0))
+
+
 def test_the_exploration_ceiling_takes_two_numbers():
     with pytest.raises(ConfigError, match=r"ppo.log_std_ceiling takes \[start, final\]"):
         PPOSettings(log_std_ceiling=(-1.0,))
