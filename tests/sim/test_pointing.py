@@ -313,6 +313,34 @@ def test_a_curriculum_can_move_and_shrink_the_target_plane_between_episodes():
     env.close()
 
 
+def test_a_share_of_the_targets_may_be_drawn_in_a_focus_box_and_the_rest_as_before():
+    shoulder = landmarks().shoulder
+    focus = {"focus_centre_m": (0.375, -0.15, -0.27), "focus_size_m": (0.05, 0.20, 0.06)}
+
+    def offsets(**params):
+        env = SimUserEnv(task_config=PointingConfig(**params), vision=False)
+        found = []
+        for seed in range(60):
+            env.reset(seed=seed)
+            found.append(env.task.target_position - shoulder)
+        env.close()
+        return np.array(found)
+
+    def in_focus(offset):
+        return bool(np.all(np.abs(offset - focus["focus_centre_m"]) <= np.array(focus["focus_size_m"]) / 2 + 1e-9))
+
+    plain = offsets()
+    assert not any(in_focus(offset) for offset in plain)  # the paper's plane, 55 cm ahead
+    assert all(in_focus(offset) for offset in offsets(focus_share=1.0, **focus))
+    half = sum(in_focus(offset) for offset in offsets(focus_share=0.5, **focus))
+    assert 18 <= half <= 42  # about half of 60 (binomial, p = 0.5: 18-42 holds with probability > 0.999)
+    np.testing.assert_array_equal(offsets(focus_share=0.0, **focus), plain)  # no share: the same draws
+    with pytest.raises(ValueError, match="focus_size_m takes three numbers"):
+        PointingConfig(focus_size_m=(0.1, 0.1))
+    with pytest.raises(ValueError, match="focus_share"):
+        PointingConfig(focus_share=1.5)
+
+
 def test_a_curriculum_can_give_the_targets_depth():
     env = SimUserEnv(vision=False)
     env.update_task_config(plane_offset_forward_m=0.45, plane_depth_m=0.20)

@@ -69,6 +69,14 @@ class PointingConfig:
     """Targets lie up to half this in front of or behind the plane (0: on it, the paper's task). A
     training curriculum uses it so that the user learns to bend its elbow: on the paper's plane,
     most targets are within reach of the straight arm."""
+    focus_share: float = bounded(0.0, at_least=0, at_most=1)
+    """The share of random targets drawn in a second, smaller box (``focus_centre_m``, ``focus_size_m``) instead
+    of the plane's volume: a training config may give a region its user misses (a desk panel's keys nearest the
+    body and lowest) many more targets without dropping the rest of the volume (0: none, the paper's)."""
+    focus_centre_m: tuple[float, float, float] = bounded((0.375, -0.15, -0.27), at_least=-2, at_most=2)
+    """The focus box's centre relative to the right shoulder: forward, left, up (as ``device_position_m``)."""
+    focus_size_m: tuple[float, float, float] = bounded((0.05, 0.20, 0.06), at_least=0, at_most=2)
+    """The focus box's depth, width and height; its targets lie anywhere inside it."""
     max_reach_m: float = bounded(0.0, at_least=0, at_most=3)
     """Random targets whose centre lies farther than this from the shoulder are drawn again (0: no limit, the
     paper's). The straight arm reaches about 0.72 m forward, and the far corners of a 30 cm deep volume with
@@ -122,7 +130,7 @@ class PointingConfig:
 
     def __post_init__(self) -> None:
         # TOML and JSON give lists; the config must stay hashable (compiled scenes are cached by it).
-        for name in ("device_position_m", "device_euler_deg", "target_sites"):
+        for name in ("device_position_m", "device_euler_deg", "target_sites", "focus_centre_m", "focus_size_m"):
             object.__setattr__(self, name, tuple(getattr(self, name)))
         check_bounds(self)
         if self.variant not in ("random", "iso", "device"):
@@ -136,8 +144,9 @@ class PointingConfig:
             )
         if self.variant == "device" and not self.device_path:
             raise ValueError("variant 'device' takes its targets from a device: set device_path")
-        if len(self.device_position_m) != 3 or len(self.device_euler_deg) != 3:
-            raise ValueError("device_position_m and device_euler_deg take three numbers each")
+        for name in ("device_position_m", "device_euler_deg", "focus_centre_m", "focus_size_m"):
+            if len(getattr(self, name)) != 3:
+                raise ValueError(f"{name} takes three numbers, got {len(getattr(self, name))}")
         if self.target_radius_min_m > self.target_radius_max_m:
             raise ValueError("target_radius_min_m must not exceed target_radius_max_m")
 
@@ -285,10 +294,13 @@ class PointingTask:
     def _sample_position(self, rng: np.random.Generator) -> np.ndarray:
         c = self.config
         for _ in range(REACH_TRIES):
-            lateral = rng.uniform(-c.plane_width_m / 2, c.plane_width_m / 2)
-            vertical = rng.uniform(-c.plane_height_m / 2, c.plane_height_m / 2)
-            forward = rng.uniform(-c.plane_depth_m / 2, c.plane_depth_m / 2) if c.plane_depth_m else 0.0
-            position = self._plane_centre + np.array([forward, lateral, vertical])
+            if c.focus_share and rng.random() < c.focus_share:
+                position = self._shoulder + np.array(c.focus_centre_m) + rng.uniform(-0.5, 0.5, 3) * c.focus_size_m
+            else:
+                lateral = rng.uniform(-c.plane_width_m / 2, c.plane_width_m / 2)
+                vertical = rng.uniform(-c.plane_height_m / 2, c.plane_height_m / 2)
+                forward = rng.uniform(-c.plane_depth_m / 2, c.plane_depth_m / 2) if c.plane_depth_m else 0.0
+                position = self._plane_centre + np.array([forward, lateral, vertical])
             reach = float(np.linalg.norm(position - self._shoulder))
             if not c.max_reach_m or reach <= c.max_reach_m:
                 return position
