@@ -22,7 +22,7 @@ import numpy as np
 from sim.evaluation import evaluate
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "2026-12-15"))
-from evaluate_devices import DEVICES, PLACEMENTS  # noqa: E402
+from evaluate_devices import DEVICES, PLACEMENTS
 
 FILE, POSITION, EULER = PLACEMENTS["keypad desk 45"]
 
