@@ -7,6 +7,10 @@ panel's nearest row). Inverse kinematics: ``scipy.optimize.least_squares`` over 
 ranges, the MoBL couplings applied, from 40 random starts; prints each solution's angles in degrees. With
 ``--hold``: for up to ten solutions, constant excitations of the 26 muscles (``least_squares`` within [0, 1])
 that keep the fingertip there for 0.6 s from rest in that posture; prints the drift at the end and the largest.
+With ``--from-rest`` as well (session 23): the same constant excitations applied for 1.5 s to the arm at the
+episodes' start (hanging, at rest); prints where the fingertip ends relative to the point: whether the posture
+is an equilibrium the muscles reach from rest under one constant command, as a persistent exploration would
+try, or only one they keep once there.
 """
 
 from __future__ import annotations
@@ -25,10 +29,12 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--target", type=float, nargs=3, default=[0.367, -0.15, -0.266])
     parser.add_argument("--hold", action="store_true")
+    parser.add_argument("--from-rest", action="store_true")
     args = parser.parse_args()
     env = SimUserEnv(vision=False)
     env.reset(seed=0)
     model, data = env.model, mujoco.MjData(env.model)
+    rest_qpos = env.physics.state.qpos.copy()
     shoulder = landmarks(BodyConfig()).shoulder
     joints = env._independent
     low = np.array([model.jnt_range[j.id][0] for j in joints])
@@ -62,6 +68,13 @@ def main() -> int:
                 errors.append(data.site_xpos[env._fingertip] - shoulder - target)
         return np.concatenate(errors)
 
+    def from_rest(excitation: np.ndarray) -> np.ndarray:
+        data.qpos[:], data.qvel[:], data.act[:] = rest_qpos, 0, 0
+        data.ctrl[env._ctrl] = excitation
+        for _ in range(int(1.5 / model.opt.timestep)):
+            mujoco.mj_step(model, data)
+        return data.site_xpos[env._fingertip] - shoulder - target
+
     rng = np.random.default_rng(0)
     solutions = []
     for _ in range(40):
@@ -77,6 +90,8 @@ def main() -> int:
             path = drift(fit.x, angles).reshape(-1, 3)
             final, largest = np.linalg.norm(path[-1]), np.linalg.norm(path, axis=1).max()
             line += f"; held: drift {final:.3f} m at 0.6 s, at most {largest:.3f} m"
+            if args.from_rest:
+                line += f"; from rest the fingertip ends {np.round(from_rest(fit.x) * 100, 1).tolist()} cm off"
         print(line, flush=True)
     return 0
 

@@ -47,9 +47,14 @@ def main() -> int:
                 state = env.physics.state
                 offset = state.site_xpos[env._fingertip] - shoulder - target
                 angles = {name: round(float(np.degrees(state.qpos[address])), 1) for name, address in joints.items()}
-                print(json.dumps({"hit": bool(info["hit"]), "radius_cm": round(radius * 100, 2),
-                                  "target_m": [round(float(x), 3) for x in target],
-                                  "offset_cm": [round(float(x) * 100, 1) for x in offset], "joints_deg": angles}))  # fmt: skip
+                trial = {
+                    "hit": bool(info["hit"]),
+                    "radius_cm": round(radius * 100, 2),
+                    "target_m": [round(float(x), 3) for x in target],
+                    "offset_cm": [round(float(x) * 100, 1) for x in offset],
+                    "joints_deg": angles,
+                }
+                print(json.dumps(trial))
                 hits, trials = hits + bool(info["hit"]), trials + 1
             done = terminated or truncated
     print(json.dumps({"hits": hits, "trials": trials}))
