@@ -184,6 +184,12 @@ class StartPostureSettings:
     shoulder_rot_deg: tuple[float, ...] = bounded((0.0, 0.0), at_least=-180, at_most=180)
     elbow_flexion_deg: tuple[float, ...] = bounded((0.0, 0.0), at_least=-180, at_most=180)
     pro_sup_deg: tuple[float, ...] = bounded((0.0, 0.0), at_least=-180, at_most=180)
+    toward_rest: tuple[float, ...] = bounded((0.0, 0.0), at_least=0, at_most=1)
+    """How far each drawn posture is brought back towards rest, as a share of the way: the first value at the
+    run's start, the second at its end, linear in the steps between. ``[0, 1]`` is a reverse curriculum: the
+    episodes away from rest start where drawn at first (where the hand reaches what it misses) and ever nearer
+    rest as the run goes on, so that the policy learns the way there from rest a step at a time. ``[0, 0]``:
+    where drawn for the whole run."""
 
     def __post_init__(self) -> None:
         check_bounds(self)
@@ -191,6 +197,17 @@ class StartPostureSettings:
             bounds = getattr(self, f"{joint}_deg")
             if len(bounds) != 2 or bounds[0] > bounds[1]:
                 raise ValueError(f"start_posture.{joint}_deg takes two angles, the lower first, not {list(bounds)}")
+        if len(self.toward_rest) != 2:
+            raise ValueError(
+                "start_posture.toward_rest takes [start, end] (two shares of the way to rest), "
+                f"not {list(self.toward_rest)}"
+            )
+
+    def toward_rest_at(self, step: int, total_steps: int) -> float:
+        """The share of the way to rest at ``step`` of a run of ``total_steps``."""
+        start, end = self.toward_rest
+        progress = min(step / total_steps, 1.0) if total_steps else 1.0
+        return start + (end - start) * progress
 
     def ranges_rad(self) -> dict[str, tuple[float, float]]:
         """Each joint whose bounds differ, with its bounds in radians."""

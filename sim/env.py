@@ -90,6 +90,8 @@ class SimUserEnv(gym.Env):
         start_posture_share: share of the episodes whose joint angles start drawn uniformly within
             ``start_posture_range_rad`` (joint name, e.g. ``"elv_angle"``: lower and upper angle) instead of at rest
             with ``initial_qpos_noise_rad``; a joint it does not name starts at rest.
+        start_posture_toward_rest: the share of the way from each drawn angle back to rest (0: as drawn);
+            training changes it over a run with :meth:`set_start_posture_toward_rest`.
     """
 
     metadata = {"render_modes": []}  # noqa: RUF012  (gymnasium declares it per instance)
@@ -114,6 +116,7 @@ class SimUserEnv(gym.Env):
         initial_activation_max: float = 0.05,
         start_posture_share: float = 0.0,
         start_posture_range_rad: Mapping[str, tuple[float, float]] | None = None,
+        start_posture_toward_rest: float = 0.0,
     ):
         entry = task_entry(task)
         self.task_name = task
@@ -126,6 +129,8 @@ class SimUserEnv(gym.Env):
         self.initial_activation_max = initial_activation_max
         self.start_posture_share = start_posture_share
         self._start_ranges = dict(start_posture_range_rad or {})
+        self.start_posture_toward_rest = 0.0
+        self.set_start_posture_toward_rest(start_posture_toward_rest)
         unknown = sorted(set(self._start_ranges) - set(INDEPENDENT_JOINTS))
         if unknown:
             raise ValueError(f"start_posture_range_rad names unknown joints: {unknown}; valid: {INDEPENDENT_JOINTS}")
@@ -204,6 +209,12 @@ class SimUserEnv(gym.Env):
                 couplings.append((int(dependent), int(independent), m.eq_data[eq, :5].copy()))
         return couplings
 
+    def set_start_posture_toward_rest(self, share: float) -> None:
+        """From the next reset on, start the episodes away from rest ``share`` of the way back to rest."""
+        if not 0.0 <= share <= 1.0:
+            raise ValueError(f"start_posture_toward_rest is a share of the way to rest, 0 to 1, not {share}")
+        self.start_posture_toward_rest = float(share)
+
     def _initial_posture(self) -> None:
         m, state, rng = self.model, self.physics.state, self.np_random
         # Drawn only when some episodes start away from rest, so that the others keep their seeded draws.
@@ -211,7 +222,8 @@ class SimUserEnv(gym.Env):
         for name, joint in zip(INDEPENDENT_JOINTS, self._independent, strict=True):
             address = joint.qposadr[0]
             if away and name in self._start_ranges:
-                angle = rng.uniform(*self._start_ranges[name])
+                drawn = rng.uniform(*self._start_ranges[name])
+                angle = drawn + self.start_posture_toward_rest * (m.qpos0[address] - drawn)
             else:
                 angle = m.qpos0[address] + rng.uniform(-self.initial_qpos_noise_rad, self.initial_qpos_noise_rad)
             state.qpos[address] = np.clip(angle, *m.jnt_range[joint.id])

@@ -41,7 +41,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 from torch import nn
 
-from sim.config import ConfigError, RunConfig, dump_config
+from sim.config import ConfigError, RunConfig, StartPostureSettings, dump_config
 from sim.env import SimUserEnv
 from sim.files import write_atomic
 from sim.perception import Proprioception
@@ -76,6 +76,7 @@ def make_env(
         action_rate_hz=action_rate_hz or config.action_rate_hz,
         start_posture_share=start.share if training else 0.0,
         start_posture_range_rad=start.ranges_rad(),
+        start_posture_toward_rest=start.toward_rest[0] if training else 0.0,
     )
 
 
@@ -300,6 +301,35 @@ class CurriculumCallback(BaseCallback):
         return True
 
 
+class StartPostureCallback(BaseCallback):
+    """Brings the training episodes' start postures towards rest as ``training.start_posture.toward_rest`` says,
+    at the start of training and of every rollout, by the step count (a resumed run goes on where it stopped)."""
+
+    def __init__(self, settings: StartPostureSettings, total_steps: int):
+        super().__init__()
+        self.settings = settings
+        self.total_steps = total_steps
+        self.applied: float | None = None
+        """The share of the way to rest last set; ``None`` while no episode starts away from rest."""
+
+    def _apply(self) -> None:
+        if not self.settings.share:
+            return
+        share = self.settings.toward_rest_at(self.num_timesteps, self.total_steps)
+        if share != self.applied:
+            self.training_env.env_method("set_start_posture_toward_rest", share)
+            self.applied = share
+
+    def _on_training_start(self) -> None:
+        self._apply()
+
+    def _on_rollout_start(self) -> None:
+        self._apply()
+
+    def _on_step(self) -> bool:
+        return True
+
+
 class ExplorationCallback(BaseCallback):
     """Caps the policy's log standard deviations at the ceiling of ``ppo.log_std_ceiling`` for the current step,
     at the start of training and of every rollout (the noise the rollout then samples with)."""
@@ -415,10 +445,12 @@ class MetricsCallback(BaseCallback):
         curriculum: CurriculumCallback,
         exploration: ExplorationCallback,
         warmup: ValueWarmupCallback | None = None,
+        start_posture: StartPostureCallback | None = None,
     ):
         super().__init__()
         self.exploration = exploration
         self.warmup = warmup
+        self.start_posture = start_posture
         self.path = run_dir / METRICS
         self.total_steps = total_steps
         self.hooks = hooks
@@ -448,6 +480,8 @@ class MetricsCallback(BaseCallback):
         if self.exploration.applied is not None:
             metrics["log_std_ceiling"] = round(self.exploration.applied, 4)
             metrics["log_std_mean"] = round(float(cast(torch.Tensor, self.model.policy.log_std).detach().mean()), 4)
+        if self.start_posture is not None and self.start_posture.applied is not None:
+            metrics["start_toward_rest"] = round(self.start_posture.applied, 4)
         if self.warmup is not None and self.warmup.frozen:
             metrics["value_only"] = True  # the update after this rollout moves the value function alone
         beyond_bound = getattr(self.model, "beyond_bound", None)
@@ -621,11 +655,19 @@ def train(
     stopper = StopCallback(stop or threading.Event())
     exploration = ExplorationCallback(config.ppo.log_std_ceiling, config.training.total_steps)
     warmup = ValueWarmupCallback(config.ppo.value_warmup_steps)
+    start_posture = StartPostureCallback(config.training.start_posture, config.training.total_steps)
     metrics = MetricsCallback(
-        run_dir, config.training.total_steps, list(hooks or []), episodes, curriculum, exploration, warmup
+        run_dir,
+        config.training.total_steps,
+        list(hooks or []),
+        episodes,
+        curriculum,
+        exploration,
+        warmup,
+        start_posture,
     )
     checkpoints = CheckpointCallback(run_dir, config.training.checkpoint_every_steps)
-    callbacks = CallbackList([curriculum, exploration, warmup, episodes, metrics, checkpoints, stopper])
+    callbacks = CallbackList([curriculum, exploration, start_posture, warmup, episodes, metrics, checkpoints, stopper])
     start = time.perf_counter()
     remaining = config.training.total_steps - model.num_timesteps
     policy = None

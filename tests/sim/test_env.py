@@ -323,6 +323,32 @@ def test_start_postures_draw_the_named_joints_within_their_bounds_and_start_the_
     assert 0.4 < np.mean(away) < 0.6
 
 
+def test_start_postures_may_be_brought_part_of_the_way_back_to_rest():
+    ranges = {"elbow_flexion": (1.0, 2.0), "shoulder_elv": (0.4, 0.8)}
+    drawn, halfway, home = (
+        SimUserEnv(
+            vision=False, start_posture_share=1.0, start_posture_range_rad=ranges, start_posture_toward_rest=share
+        )
+        for share in (0.0, 0.5, 1.0)
+    )
+    still = SimUserEnv(vision=False, initial_qpos_noise_rad=0.0)
+    still.reset(seed=0)
+    rest = joint_angles(still)
+    for seed in range(10):
+        angles = []
+        for env in (drawn, halfway, home):
+            env.reset(seed=seed)
+            angles.append(joint_angles(env))
+        for name in ranges:
+            assert angles[1][name] == pytest.approx((angles[0][name] + rest[name]) / 2)  # the same draw, half way
+            assert angles[2][name] == pytest.approx(rest[name])
+    halfway.set_start_posture_toward_rest(1.0)  # what training sets between rollouts
+    halfway.reset(seed=0)
+    assert joint_angles(halfway)["elbow_flexion"] == pytest.approx(rest["elbow_flexion"])
+    with pytest.raises(ValueError, match=r"a share of the way to rest, 0 to 1, not 1\.5"):
+        halfway.set_start_posture_toward_rest(1.5)
+
+
 def test_without_start_postures_the_seeded_resets_are_unchanged():
     plain = SimUserEnv(vision=False)
     idle = SimUserEnv(vision=False, start_posture_share=0.0, start_posture_range_rad={"elbow_flexion": (1.0, 2.0)})

@@ -10,7 +10,15 @@ import pytest
 import torch
 from stable_baselines3 import PPO
 
-from sim.config import ConfigError, CurriculumPoint, PerceptionSettings, PPOSettings, RunConfig, TrainingSettings
+from sim.config import (
+    ConfigError,
+    CurriculumPoint,
+    PerceptionSettings,
+    PPOSettings,
+    RunConfig,
+    StartPostureSettings,
+    TrainingSettings,
+)
 from sim.distillation import mean_action
 from sim.tasks.base import TrialEvents
 from sim.training import (
@@ -276,6 +284,24 @@ def test_the_exploration_ceiling_falls_with_the_steps_and_caps_every_actions_noi
     final = PPO.load(result.policy, device="cpu")
     last_ceiling = -0.5 - 2.0 * (result.steps_done - ROLLOUT) / total
     assert float(final.policy.log_std.detach().max()) <= last_ceiling + 0.05
+
+
+def test_start_postures_come_back_towards_rest_with_the_steps(tmp_path):
+    base = tiny_config()
+    posture = StartPostureSettings(share=1.0, elbow_flexion_deg=(60.0, 120.0), toward_rest=(0.0, 0.8))
+    config = dataclasses.replace(base, training=dataclasses.replace(base.training, start_posture=posture))
+    train(config, tmp_path)
+    lines = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    # Set at each rollout's start, by the step count: 0 at step 0, 0.8 of the way at the run's end.
+    total = config.training.total_steps
+    assert [line["start_toward_rest"] for line in lines] == pytest.approx(
+        [0.8 * (line["step"] - ROLLOUT) / total for line in lines]
+    )
+    plain = tmp_path / "plain"
+    train(tiny_config(total_steps=ROLLOUT), plain)
+    assert "start_toward_rest" not in json.loads((plain / "metrics.jsonl").read_text().splitlines()[0])
+    with pytest.raises(ValueError, match=r"toward_rest takes \[start, end\]"):
+        StartPostureSettings(toward_rest=(0.5,))
 
 
 def test_a_run_from_a_trained_user_may_restart_its_noise_and_keeps_everything_else(tmp_path):
