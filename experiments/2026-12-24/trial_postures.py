@@ -2,7 +2,10 @@
 of the shoulder, m), the fingertip's offset from the target's centre at the hit or the timeout (cm) and the
 five joints (degrees), deterministic, at the user's own rate (session 23: the desk panel's nearest row).
 
-    .venv/bin/python experiments/2026-12-24/trial_postures.py USER [--episodes 10] [--seed 20000]
+    .venv/bin/python experiments/2026-12-24/trial_postures.py USER [--episodes 10] [--seed 20000] [--training-starts]
+
+``--training-starts``: the episodes start as the user's training started them (its ``[training.start_posture]``)
+instead of at rest.
 
 Prints one JSON line per trial and a last line with the hits and trials.
 """
@@ -26,10 +29,11 @@ def main() -> int:
     parser.add_argument("user")
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--seed", type=int, default=20_000)
+    parser.add_argument("--training-starts", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(1)
     user = load_user(args.user)
-    env = make_env(user.config)
+    env = make_env(user.config, training=args.training_starts)
     model, shoulder = env.model, landmarks().shoulder
     joints = {name: int(model.joint(f"user/{name}_r").qposadr[0]) for name in INDEPENDENT_JOINTS}
     hits = trials = 0
