@@ -276,7 +276,24 @@ class Progress:
 ProgressHook = Callable[[Progress], None]
 
 
-class CurriculumCallback(BaseCallback):
+class RolloutStartCallback(BaseCallback):
+    """A callback that sets something by the step count at the start of training and of every rollout (so a
+    resumed run goes on where it stopped): subclasses say what in :meth:`_apply`."""
+
+    def _apply(self) -> None:
+        raise NotImplementedError
+
+    def _on_training_start(self) -> None:
+        self._apply()
+
+    def _on_rollout_start(self) -> None:
+        self._apply()
+
+    def _on_step(self) -> bool:
+        return True
+
+
+class CurriculumCallback(RolloutStartCallback):
     """Sets the envs' task parameters to the curriculum's at the start of training and of every rollout."""
 
     def __init__(self, curriculum: Curriculum):
@@ -291,17 +308,8 @@ class CurriculumCallback(BaseCallback):
             self.training_env.env_method("update_task_config", **params)
             self.applied_params = params
 
-    def _on_training_start(self) -> None:
-        self._apply()
 
-    def _on_rollout_start(self) -> None:
-        self._apply()
-
-    def _on_step(self) -> bool:
-        return True
-
-
-class StartPostureCallback(BaseCallback):
+class StartPostureCallback(RolloutStartCallback):
     """Brings the training episodes' start postures towards rest as ``training.start_posture.toward_rest`` says,
     at the start of training and of every rollout, by the step count (a resumed run goes on where it stopped)."""
 
@@ -320,17 +328,8 @@ class StartPostureCallback(BaseCallback):
             self.training_env.env_method("set_start_posture_toward_rest", share)
             self.applied = share
 
-    def _on_training_start(self) -> None:
-        self._apply()
 
-    def _on_rollout_start(self) -> None:
-        self._apply()
-
-    def _on_step(self) -> bool:
-        return True
-
-
-class ExplorationCallback(BaseCallback):
+class ExplorationCallback(RolloutStartCallback):
     """Caps the policy's log standard deviations at the ceiling of ``ppo.log_std_ceiling`` for the current step,
     at the start of training and of every rollout (the noise the rollout then samples with)."""
 
@@ -347,15 +346,6 @@ class ExplorationCallback(BaseCallback):
         self.applied = self.schedule(max(0.0, 1.0 - self.num_timesteps / self.total_steps))
         with torch.no_grad():
             cast(torch.Tensor, self.model.policy.log_std).clamp_(max=self.applied)
-
-    def _on_training_start(self) -> None:
-        self._apply()
-
-    def _on_rollout_start(self) -> None:
-        self._apply()
-
-    def _on_step(self) -> bool:
-        return True
 
 
 class ValueWarmupCallback(BaseCallback):

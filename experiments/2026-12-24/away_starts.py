@@ -13,12 +13,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-from typing import Any
 
 import numpy as np
 import torch
 
 from sim.config import StartPostureSettings
+from sim.distillation import teacher_action
 from sim.training import make_env
 from sim.user import load_user
 
@@ -41,11 +41,8 @@ def main() -> int:
         obs, _ = env.reset(seed=args.seed + episode)
         done = False
         while not done:
-            batch: Any = {key: value[None] for key, value in obs.items()}
-            if user.normalization is not None:
-                batch = user.normalization.normalize_obs(batch)
-            action, _ = user.policy.predict(batch, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action[0])
+            action = teacher_action(user, {key: value[None] for key, value in obs.items()})[0]
+            obs, _, terminated, truncated, info = env.step(action)
             if info["hit"] or info["timeout"]:
                 hits.setdefault(int(info["target_index"]), []).append(bool(info["hit"]))
             done = terminated or truncated

@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import argparse
 import json
-from typing import Any
 
 import numpy as np
 import torch
 
 from sim.body import INDEPENDENT_JOINTS, landmarks
+from sim.distillation import teacher_action
 from sim.training import make_env
 from sim.user import load_user
 
@@ -42,11 +42,8 @@ def main() -> int:
         done = False
         while not done:
             target, radius = env.task.target_position - shoulder, env.task.target_radius_m
-            batch: Any = {key: value[None] for key, value in obs.items()}
-            if user.normalization is not None:
-                batch = user.normalization.normalize_obs(batch)
-            action, _ = user.policy.predict(batch, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action[0])
+            action = teacher_action(user, {key: value[None] for key, value in obs.items()})[0]
+            obs, _, terminated, truncated, info = env.step(action)
             if info["hit"] or info["timeout"]:
                 state = env.physics.state
                 offset = state.site_xpos[env._fingertip] - shoulder - target
