@@ -22,7 +22,7 @@ from typing import Any, Literal
 from sim.body import INDEPENDENT_JOINTS
 from sim.bounds import bounded, check_bounds
 from sim.control import ControlConfig
-from sim.perception import VisionConfig
+from sim.perception import FoveaConfig, VisionConfig
 from sim.tasks import task_entry
 
 
@@ -82,6 +82,9 @@ class PerceptionSettings:
     proprioception: bool = True
     vision: VisionConfig | None = None
     """A ``[perception.vision]`` table enables the eye camera."""
+    fovea: FoveaConfig | None = None
+    """A ``[perception.fovea]`` table adds the foveal view: a narrow second eye whose gaze follows the
+    fingertip (:class:`sim.perception.FoveaConfig`)."""
     tactile: bool = False
     target: bool = True
     """Observe the target's position directly instead of seeing it."""
@@ -642,11 +645,13 @@ def restated_keys(path: Path) -> list[str]:
 def perception_record(config: RunConfig) -> dict[str, Any]:
     """What a user perceives, for its summaries and reports: ``kind`` is ``vision`` for a user that finds its
     target through the eye alone, ``privileged`` for one that reads the target's coordinates."""
-    perception, vision = config.perception, config.perception.vision
+    perception, vision, fovea = config.perception, config.perception.vision, config.perception.fovea
+    sees = vision is not None or fovea is not None
     return {
-        "kind": "vision" if vision is not None and not perception.target else "privileged",
+        "kind": "vision" if sees and not perception.target else "privileged",
         "eye_channels": list(vision.ordered_channels) if vision is not None else [],
         "eye_px": [vision.width_px, vision.height_px] if vision is not None else None,
+        "fovea": None if fovea is None else {"px": [fovea.width_px, fovea.height_px], "fovy_deg": fovea.fovy_deg},
         "target_coordinates": perception.target,
         "teacher": config.distillation.teacher if config.distillation is not None else None,
     }

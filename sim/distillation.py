@@ -45,7 +45,7 @@ from torch import nn
 from sim.config import SHA256_PIN, ConfigError, DistillationSettings, RunConfig, parse_start
 from sim.control import muscle_excitation
 from sim.files import write_atomic
-from sim.perception import Proprioception
+from sim.perception import IMAGE_KEYS, Proprioception
 from sim.start_user import resolve_start_user, sha256_file
 from sim.tasks import task_entry
 from sim.tasks.base import EpisodeTrials, TrialEvents
@@ -63,9 +63,6 @@ from sim.training import (
     save_checkpoint,
 )
 from sim.user import CHECKPOINTS, FINAL_NORMALIZATION, FINAL_POLICY, User, load_user
-
-#: Observations that are images; they are not normalised (they already lie in [-1, 1]) and are kept as float16.
-IMAGE_KEYS = ("vision",)
 
 
 # -- the two views of one environment --------------------------------------------------------
@@ -123,6 +120,7 @@ def _keys(config: RunConfig, available: list[str]) -> list[str]:
     wanted = {
         "proprioception": perception.proprioception,
         "vision": perception.vision is not None,
+        "fovea": perception.fovea is not None,
         "tactile": perception.tactile,
         "target": perception.target,
         "stateful": perception.stateful,
@@ -168,7 +166,7 @@ def _check_decoupled(student_keys: list[str], teacher: User) -> None:
     teacher_keys = list(cast(spaces.Dict, teacher.policy.observation_space).spaces)
     if teacher.policy.policy_kwargs.get("features_extractor_class") is not SimUserExtractor:
         raise ConfigError("learns = 'target' needs a teacher trained by simuser (its network reads the target)")
-    wanted = {key for key in teacher_keys if key != "target"} | set(IMAGE_KEYS)
+    wanted = {key for key in teacher_keys if key != "target"} | {"vision"} | (set(IMAGE_KEYS) & set(student_keys))
     if set(student_keys) != wanted:
         raise ConfigError(
             "with learns = 'target' the teacher's policy acts on the student's observations, so the student must "

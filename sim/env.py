@@ -15,6 +15,8 @@ from gymnasium import spaces
 from sim.body import FINGERTIP_SITE, INDEPENDENT_JOINTS, MUSCLES, BodyConfig, joint_name, landmarks
 from sim.control import ControlConfig, add_motor_noise, excitation_change, muscle_excitation, neural_effort
 from sim.perception import (
+    Fovea,
+    FoveaConfig,
     Perception,
     Proprioception,
     ProprioceptionConfig,
@@ -74,6 +76,7 @@ class SimUserEnv(gym.Env):
         task: registered task name (see :data:`sim.tasks.TASKS`).
         task_config: the task's config dataclass; defaults to the paper's parameters.
         vision: ``True`` for the task's default vision, ``False`` for none, or a VisionConfig.
+        fovea: the foveal view whose gaze follows the fingertip (``fovea`` entry), or ``None``.
         proprioception: include proprioception (``True``), or a ProprioceptionConfig.
         tactile: ``None`` for the task's default, or ``True``/``False``.
         target: observe the target's position relative to the eye and its radius directly
@@ -102,6 +105,7 @@ class SimUserEnv(gym.Env):
         task_config: Any = None,
         *,
         vision: bool | VisionConfig = True,
+        fovea: FoveaConfig | None = None,
         proprioception: bool | ProprioceptionConfig = True,
         tactile: bool | None = None,
         target: bool = False,
@@ -142,6 +146,9 @@ class SimUserEnv(gym.Env):
             if vision_config is not None:
                 eye = dataclasses.replace(eye, width_px=vision_config.width_px, height_px=vision_config.height_px,
                                           fovy_deg=vision_config.fovy_deg)  # fmt: skip
+            if fovea is not None:
+                eye = dataclasses.replace(eye, fovea_px=(fovea.width_px, fovea.height_px),
+                                          fovea_fovy_deg=fovea.fovy_deg)  # fmt: skip
         self.model = compile_cached(_scene, task, self.task_config, body, eye)
         timestep = self.model.opt.timestep
         self.substeps = round(1.0 / (action_rate_hz * timestep))
@@ -169,6 +176,10 @@ class SimUserEnv(gym.Env):
             if vision_config.fovy_deg != eye.fovy_deg:
                 raise ValueError("vision and eye fields of view differ; set both to the same fovy_deg")
             self.perceptions.append(Vision(self.model, vision_config, self.control_period_s))
+        if fovea is not None:
+            if eye.fovea_px != (fovea.width_px, fovea.height_px) or eye.fovea_fovy_deg != fovea.fovy_deg:
+                raise ValueError("fovea and eye differ; set the eye's fovea_px and fovea_fovy_deg to the fovea's")
+            self.perceptions.append(Fovea(self.model, fovea, self.control_period_s, BODY_PREFIX))
         if with_tactile:
             self.perceptions.append(Tactile(self.model, BODY_PREFIX))
         if target:

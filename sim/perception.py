@@ -20,7 +20,10 @@ from sim.physics import Physics
 from sim.rendering import CameraView, OffscreenRenderer
 
 EYE_CAMERA = "eye"
+FOVEA_CAMERA = "fovea"
 CHANNELS = ("r", "g", "b", "depth")
+#: Observations that are images (channels first, in [-1, 1]): the eye's and the foveal view.
+IMAGE_KEYS = ("vision", "fovea")
 
 
 class Perception(Protocol):
@@ -118,6 +121,19 @@ class VisionConfig:
         return tuple(c for c in CHANNELS if c in self.channels)
 
 
+@dataclass(frozen=True)
+class FoveaConfig(VisionConfig):
+    """A second, narrow eye at the same place whose gaze follows the fingertip: the foveal view a human eye
+    has and the paper's eye lacks. Its defaults, 64 x 64 pixels over 12°, are about a fifth of a degree a
+    pixel (0.18 cm at 55 cm, against the paper eye's 1.15 cm; 11 cm across), so a key of 1 cm radius is some ten
+    pixels across once the hand is within a few centimetres of it. The gaze is the fingertip's place, which the
+    body knows from its own posture (not the target's, which only the eye may find)."""
+
+    width_px: int = bounded(64, at_least=1, at_most=1024)
+    height_px: int = bounded(64, at_least=1, at_most=1024)
+    fovy_deg: float = bounded(12.0, above=0, at_most=170)
+
+
 #: Geom groups the eye draws: task and device objects, and the arm's simple shapes.
 EYE_GEOM_GROUPS = (2, 5)
 
@@ -127,6 +143,7 @@ class Vision:
     channels come first and the older frame's follow."""
 
     key = "vision"
+    camera = EYE_CAMERA
 
     def __init__(self, model: mujoco.MjModel, config: VisionConfig, control_period_s: float):
         self.config = config
@@ -134,7 +151,7 @@ class Vision:
         self._colour = [CHANNELS.index(c) for c in channels if c != "depth"]
         self._wants_depth = "depth" in channels
         view = CameraView(
-            camera=EYE_CAMERA,
+            camera=self.camera,
             width_px=config.width_px,
             height_px=config.height_px,
             geom_groups=EYE_GEOM_GROUPS,
@@ -183,6 +200,7 @@ class Vision:
             self._placed = mujoco.MjData(model)
         mujoco.mj_copyData(self._placed, model, physics.render_data())
         mujoco.mj_kinematics(model, self._placed)
+        self._aim(model, self._placed)
         rgb, depth = self.renderer().render(model, self._placed)
         planes: list[np.ndarray] = []
         if rgb is not None:
@@ -190,6 +208,9 @@ class Vision:
         if depth is not None:
             planes.append(np.clip(depth / self.config.depth_range_m, 0.0, 1.0) * 2.0 - 1.0)
         return np.stack(planes).astype(np.float32)
+
+    def _aim(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Turn the camera before a frame is drawn (the eye's stays as the scene fixes it)."""
 
     def reset(self, model: mujoco.MjModel, physics: Physics) -> None:
         self._frames.clear()
@@ -208,6 +229,35 @@ class Vision:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+class Fovea(Vision):
+    """The foveal view (:class:`FoveaConfig`): drawn from the ``fovea`` camera, turned before each frame to
+    look at the fingertip, with world +z up in the image."""
+
+    key = "fovea"
+    camera = FOVEA_CAMERA
+
+    def __init__(self, model: mujoco.MjModel, config: FoveaConfig, control_period_s: float, prefix: str):
+        super().__init__(model, config, control_period_s)
+        self._camera_id = model.camera(FOVEA_CAMERA).id
+        # The camera hangs from the world body, so its local position is its world position.
+        self._position = model.cam_pos[self._camera_id].copy()
+        self._fingertip = model.site(prefix + FINGERTIP_SITE).id
+
+    def _aim(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        data.cam_xpos[self._camera_id] = self._position
+        data.cam_xmat[self._camera_id] = look_at_matrix(self._position, data.site_xpos[self._fingertip])
+
+
+def look_at_matrix(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Orientation (row-major 3 x 3, flattened) of a MuJoCo camera at ``eye`` looking at ``target`` with world +z
+    up in the image; cameras look along their -z axis with +y up."""
+    forward = (target - eye) / np.linalg.norm(target - eye)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    return np.column_stack([right, up, -forward]).flatten()
 
 
 @dataclass(frozen=True)

@@ -107,7 +107,12 @@ def perception_text(summary: dict[str, Any]) -> str:
     if perception["kind"] == "vision":
         width, height = perception.get("eye_px") or ("?", "?")
         taught = f", taught by {perception['teacher']}" if perception.get("teacher") else ""
-        return f"A user that sees: {'+'.join(perception['eye_channels'])} through a {width}x{height} eye{taught}."
+        fovea, foveal = perception.get("fovea"), ""
+        if fovea:
+            (across, down), angle = fovea["px"], fovea["fovy_deg"]
+            foveal = f" and a {across}x{down} fovea over {angle:g}° that follows the fingertip"
+        channels = "+".join(perception["eye_channels"])
+        return f"A user that sees: {channels} through a {width}x{height} eye{foveal}{taught}."
     return "A privileged user: it reads the target's coordinates instead of seeing it."
 
 

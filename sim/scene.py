@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 
 from sim.body import BodyConfig, arm_spec, landmarks
-from sim.perception import EYE_CAMERA
+from sim.perception import EYE_CAMERA, FOVEA_CAMERA, look_at_matrix
 
 BODY_PREFIX = "user/"
 
@@ -25,20 +25,17 @@ class EyeConfig:
     """Vertical field of view; wide enough to see the whole target plane and the hand."""
     width_px: int = 120
     height_px: int = 80
+    fovea_px: tuple[int, int] | None = None
+    """The foveal camera's width and height (None: no fovea); it sits where the eye is."""
+    fovea_fovy_deg: float = 12.0
     primitive_slices: int = 8
     """Slices drawn per sphere or capsule; few keep the eye's software rendering cheap."""
 
 
 def _look_at_quat(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
     """Quaternion of a camera at ``eye`` looking at ``target`` with world +z up in the image."""
-    forward = (target - eye) / np.linalg.norm(target - eye)
-    right = np.cross(forward, [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    # MuJoCo cameras look along their -z axis with +y up in the image.
-    rotation = np.column_stack([right, up, -forward])
     quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, rotation.flatten())
+    mujoco.mju_mat2Quat(quat, look_at_matrix(eye, target))
     return quat
 
 
@@ -49,8 +46,9 @@ def scene_spec(
     spec = mujoco.MjSpec()
     spec.modelname = "simuser"
     spec.option.timestep = body.timestep_s
-    spec.visual.global_.offwidth = eye.width_px
-    spec.visual.global_.offheight = eye.height_px
+    fovea_width, fovea_height = eye.fovea_px or (0, 0)
+    spec.visual.global_.offwidth = max(eye.width_px, fovea_width)
+    spec.visual.global_.offheight = max(eye.height_px, fovea_height)
     spec.visual.quality.offsamples = 0
     spec.visual.quality.numslices = eye.primitive_slices
     spec.visual.quality.numstacks = max(2, eye.primitive_slices // 2)
@@ -61,6 +59,10 @@ def scene_spec(
     spec.attach(task_spec, prefix=task_prefix, frame=spec.worldbody.add_frame())
     eye_pos = landmarks(body).torso_top + np.array([0.0, 0.0, eye.height_above_torso_m])
     spec.worldbody.add_camera(name=EYE_CAMERA, pos=eye_pos, quat=_look_at_quat(eye_pos, focus), fovy=eye.fovy_deg)
+    if eye.fovea_px is not None:
+        # Aimed at the focus here; `Fovea` turns it to the fingertip before each frame.
+        quat = _look_at_quat(eye_pos, focus)
+        spec.worldbody.add_camera(name=FOVEA_CAMERA, pos=eye_pos, quat=quat, fovy=eye.fovea_fovy_deg)
     return spec
 
 

@@ -25,7 +25,7 @@ def relearns_control(student: RunConfig, teacher: RunConfig) -> bool:
 def check_student(student: RunConfig, teacher: RunConfig, reference: str) -> None:
     """Raise `ConfigError` saying what to change when ``teacher`` (named ``reference``) cannot teach ``student``:
     another task, rate or control; a teacher that sees; a student with nothing to learn."""
-    if teacher.perception.vision is not None:
+    if teacher.perception.vision is not None or teacher.perception.fovea is not None:
         raise ConfigError(f"the teacher {reference!r} sees through the eye itself; distil from a privileged user")
     problems = []
     if teacher.task != student.task:

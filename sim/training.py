@@ -44,7 +44,7 @@ from torch import nn
 from sim.config import ConfigError, RunConfig, StartPostureSettings, dump_config
 from sim.env import SimUserEnv
 from sim.files import write_atomic
-from sim.perception import Proprioception
+from sim.perception import IMAGE_KEYS, Proprioception
 from sim.start_user import resolve_start_user
 from sim.tasks import task_entry
 from sim.tasks.base import EpisodeTrials, TrialEvents
@@ -66,6 +66,7 @@ def make_env(
         task=config.task,
         task_config=config.task_config(task_params),
         vision=perception.vision if perception.vision is not None else False,
+        fovea=perception.fovea,
         proprioception=perception.proprioception,
         tactile=perception.tactile,
         target=perception.target,
@@ -91,38 +92,45 @@ def make_vec_env(config: RunConfig, n_envs: int | None = None, threads: int = 0)
 
 # -- policy ----------------------------------------------------------------------------------
 class SimUserExtractor(BaseFeaturesExtractor):
-    """A small CNN for ``vision`` and an MLP for every vector observation, concatenated."""
+    """A small CNN for each image (``vision``, and ``fovea`` if there is one) and an MLP for every vector
+    observation, concatenated."""
 
     def __init__(self, observation_space: spaces.Dict, vector_features: int = 128, cnn_features: int = 128):
         shapes = {key: tuple(space.shape or ()) for key, space in observation_space.spaces.items()}
-        vector_keys = [key for key in shapes if key != "vision"]
+        vector_keys = [key for key in shapes if key not in IMAGE_KEYS]
         vector_size = sum(int(np.prod(shapes[key])) for key in vector_keys)
-        has_vision = "vision" in observation_space.spaces
-        super().__init__(observation_space, features_dim=vector_features + (cnn_features if has_vision else 0))
+        images = [key for key in IMAGE_KEYS if key in shapes]
+        super().__init__(observation_space, features_dim=vector_features + cnn_features * len(images))
         self.vector_keys = vector_keys
         self.vector = nn.Sequential(nn.Linear(vector_size, vector_features), nn.LeakyReLU())
-        self.cnn: nn.Module | None = None
-        if has_vision:
-            channels = shapes["vision"][0]
-            conv = nn.Sequential(
-                nn.Conv2d(channels, 16, kernel_size=5, stride=2),
-                nn.LeakyReLU(),
-                nn.Conv2d(16, 32, kernel_size=3, stride=2),
-                nn.LeakyReLU(),
-                nn.Conv2d(32, 32, kernel_size=3, stride=2),
-                nn.LeakyReLU(),
-                nn.Flatten(),
-            )
-            with torch.no_grad():
-                flat = conv(torch.zeros(1, *shapes["vision"])).shape[1]
-            self.cnn = nn.Sequential(conv, nn.Linear(flat, cnn_features), nn.LeakyReLU())
+        # Attributes by name (not a ModuleDict), so that the eye's weights keep the names saved users have.
+        self.cnn = _image_encoder(shapes["vision"], cnn_features) if "vision" in shapes else None
+        self.fovea_cnn = _image_encoder(shapes["fovea"], cnn_features) if "fovea" in shapes else None
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
         vectors = torch.cat([observations[key].flatten(1) for key in self.vector_keys], dim=1)
         features = [self.vector(vectors)]
         if self.cnn is not None:
             features.append(self.cnn(observations["vision"]))
+        if self.fovea_cnn is not None:
+            features.append(self.fovea_cnn(observations["fovea"]))
         return torch.cat(features, dim=1)
+
+
+def _image_encoder(shape: tuple[int, ...], features: int) -> nn.Module:
+    """The paper's CNN: three strided convolutions, then a linear layer to ``features``."""
+    conv = nn.Sequential(
+        nn.Conv2d(shape[0], 16, kernel_size=5, stride=2),
+        nn.LeakyReLU(),
+        nn.Conv2d(16, 32, kernel_size=3, stride=2),
+        nn.LeakyReLU(),
+        nn.Conv2d(32, 32, kernel_size=3, stride=2),
+        nn.LeakyReLU(),
+        nn.Flatten(),
+    )
+    with torch.no_grad():
+        flat = conv(torch.zeros(1, *shape)).shape[1]
+    return nn.Sequential(conv, nn.Linear(flat, features), nn.LeakyReLU())
 
 
 def linear_schedule(start: float, end: float) -> Callable[[float], float]:

@@ -66,10 +66,12 @@ class BatchVecEnv(VecEnv):
                 raise ValueError("all environments of a BatchVecEnv need the same model layout and action rate")
         if share_eye:
             # One GL context draws every environment's eye (see `simuser bench`: it saves the context switches).
-            eyes = [next((p for p in env.perceptions if isinstance(p, Vision)), None) for env in self.envs]
-            if eyes[0] is not None:
+            # Each camera (the eye, the fovea) has its own.
+            for key in {p.key for p in first.perceptions if isinstance(p, Vision)}:
+                eyes = [next((p for p in env.perceptions if isinstance(p, Vision) and p.key == key), None)
+                        for env in self.envs]  # fmt: skip
                 for eye in eyes[1:]:
-                    if eye is not None and eye.config == eyes[0].config:
+                    if eye is not None and eyes[0] is not None and eye.config == eyes[0].config:
                         eye.share_eye(eyes[0])
         super().__init__(len(self.envs), first.observation_space, first.action_space)
         self.batch = mujoco.batch.Batch(first.model, nsim=len(self.envs), nthread=nthread, persistent=True)

@@ -20,7 +20,7 @@ from sim.config import (
 )
 from sim.control import ControlConfig
 from sim.distillation import StateBuffer, _update, as_absolute, distill, mean_action, pinned_teacher, teacher_action
-from sim.perception import VisionConfig
+from sim.perception import FoveaConfig, VisionConfig
 from sim.start_user import resolve_start_user, sha256_file
 from sim.training import make_env
 from sim.user import SHIPPED_USERS, latest_checkpoint, load_user
@@ -118,6 +118,38 @@ def test_the_teacher_is_named_and_must_be_the_configs(tmp_path):
         distill(pinned, tmp_path / "b", teacher=TEACHER, threads=1)
     with pytest.raises(ValueError, match=r"teacher_mixing takes \[start, final\]"):
         DistillationSettings(teacher_mixing=(1.0,))
+
+
+def test_a_student_with_a_fovea_sees_through_both_eyes_and_learns_from_what_its_fovea_sees(tmp_path):
+    """The foveal view is a second image with a CNN of its own; neither image is normalised; what the fovea sees
+    moves the student's action, and the fovea's encoder learns."""
+    config = student_config(total_steps=40)
+    config = dataclasses.replace(
+        config, perception=dataclasses.replace(config.perception, fovea=FoveaConfig(width_px=32, height_px=32))
+    )
+    distill(config, tmp_path, teacher=TEACHER, threads=1)
+    user = load_user(tmp_path)
+    space = user.policy.observation_space
+    assert set(space.spaces) == {"proprioception", "vision", "fovea", "stateful"}
+    assert space["fovea"].shape == (1, 32, 32)
+    assert user.normalization.norm_obs_keys == ["proprioception", "stateful"]
+    extractor = user.policy.policy.features_extractor
+    assert extractor.fovea_cnn is not None and extractor.cnn is not None
+    assert extractor.features_dim == 32 * 3
+    # What the fovea sees moves the action, and an update on labels it alone predicts moves its encoder.
+    rng = np.random.default_rng(0)
+    obs = {key: rng.uniform(-1, 1, size=(64, *box.shape)).astype(np.float32) for key, box in space.spaces.items()}
+    other = {**obs, "fovea": -obs["fovea"]}
+    student, normalization = user.policy, user.normalization
+    acting = mean_action(student, normalization.normalize_obs(obs)).numpy()
+    assert np.abs(acting - mean_action(student, normalization.normalize_obs(other)).numpy()).max() > 1e-4
+    buffer = StateBuffer(space, 26, capacity=64)
+    buffer.add(obs, np.tile(np.tanh(obs["fovea"].mean(axis=(1, 2, 3)))[:, None], (1, 26)).astype(np.float32))
+    before = [p.detach().clone() for p in extractor.fovea_cnn.parameters()]
+    optimiser = torch.optim.Adam(student.policy.parameters(), lr=1e-3)
+    _update(student, optimiser, buffer, normalization, DistillationSettings(updates_per_rollout=3, batch_size=16), rng)
+    assert any(not torch.equal(b, p) for b, p in zip(before, extractor.fovea_cnn.parameters(), strict=True))
+    assert load_config(tmp_path / "config.toml").perception.fovea == FoveaConfig(width_px=32, height_px=32)
 
 
 def test_the_student_learns_the_teachers_actions_on_the_gathered_states(tmp_path):

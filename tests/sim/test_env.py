@@ -9,7 +9,7 @@ from sim.body import MUSCLES, joint_name
 from sim.config import RunConfig, StartPostureSettings, TrainingSettings
 from sim.control import ControlConfig
 from sim.env import SimUserEnv
-from sim.perception import VisionConfig
+from sim.perception import FoveaConfig, VisionConfig
 from sim.scene import BODY_PREFIX, EyeConfig
 from sim.tasks.pointing.task import PointingConfig
 from sim.training import make_env
@@ -207,6 +207,45 @@ def test_a_narrower_eye_with_more_pixels_sees_a_small_target_larger():
     assert fine >= 6 * paper  # 16 times the area in theory; edge pixels and the few-sided sphere take some
     with pytest.raises(ValueError, match="fields of view differ"):
         SimUserEnv(vision=VisionConfig(fovy_deg=40.0), eye=EyeConfig())
+
+
+def test_the_fovea_follows_the_fingertip_and_sees_a_small_target_beside_it():
+    """The foveal view looks at the fingertip wherever the arm is: the fingertip is at its centre at rest and
+    after the arm has moved, and a 1 cm target 2 cm beside the fingertip is a blob of pixels there that the
+    paper's eye draws as a pixel or two."""
+    env = SimUserEnv(task_config=PointingConfig(target_radius_min_m=0.01, target_radius_max_m=0.01),
+                     vision=VisionConfig(), fovea=FoveaConfig())  # fmt: skip
+    assert env.observation_space["fovea"].shape == (1, 64, 64)
+    assert env.model.cam_fovy[env.model.camera("fovea").id] == 12.0
+    obs, _ = env.reset(seed=0)
+
+    def fingertip_depth_m() -> float:
+        return float(np.linalg.norm(env.data.site_xpos[env._fingertip] - env.data.cam("fovea").xpos))
+
+    def centre_depth_m(image: np.ndarray) -> float:
+        return float((image[0, 31:33, 31:33].min() + 1) / 2 * 2.0)
+
+    # The nearest surface at the centre is the fingertip's pad, within its radius of the fingertip site.
+    assert abs(centre_depth_m(obs["fovea"]) - fingertip_depth_m()) < 0.02
+    for _ in range(10):
+        obs, *_ = env.step(np.ones(26, dtype=np.float32))
+    assert abs(centre_depth_m(obs["fovea"]) - fingertip_depth_m()) < 0.02
+
+    task, state = env.task, env.physics.state
+    beside = env.data.site_xpos[env._fingertip] + np.array([0.0, 0.02, 0.0])
+    state.mocap_pos[task._mocap_id] = beside
+    env.physics.forward()
+    seen = env._observe()
+    state.mocap_pos[task._mocap_id] = beside + np.array([0.0, 0.3, 0.3])
+    env.physics.forward()
+    unseen = env._observe()
+    # The pixels that the target changes: a blob in the fovea, a pixel or two of the paper's eye.
+    fovea_pixels = int(np.sum(np.abs(seen["fovea"][0] - unseen["fovea"][0]) > 0.05))
+    eye_pixels = int(np.sum(np.abs(seen["vision"][0] - unseen["vision"][0]) > 0.05))
+    assert fovea_pixels >= 20
+    assert eye_pixels <= 6
+    assert fovea_pixels >= 4 * max(eye_pixels, 1)
+    env.close()
 
 
 def test_vision_history_stacks_the_older_frame():

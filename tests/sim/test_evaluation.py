@@ -85,7 +85,7 @@ def test_a_user_is_evaluated_at_its_training_rate_unless_told(tmp_path):
     assert (summary["rate_hz"], summary["trained_rate_hz"]) == (20.0, 20.0)
     assert "policy at 20 Hz (its training rate)" in (tmp_path / "trained" / "report.html").read_text()
     # It reads its target's coordinates (relative to the fingertip), and the report says so.
-    assert summary["perception"] == {"kind": "privileged", "eye_channels": [], "eye_px": None,
+    assert summary["perception"] == {"kind": "privileged", "eye_channels": [], "eye_px": None, "fovea": None,
                                      "target_coordinates": True, "teacher": None}  # fmt: skip
     assert "A privileged user: it reads the target" in (tmp_path / "trained" / "report.html").read_text()
     faster = evaluate("choice_reaction", tmp_path / "faster", episodes=1, rate_hz=50)
