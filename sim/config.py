@@ -75,6 +75,9 @@ def parse_start(init_from: str) -> StartReference:
     return StartReference(source, sha256)
 
 
+CnnHead = Literal["flatten", "keypoints"]
+
+
 @dataclass(frozen=True)
 class PerceptionSettings:
     """Which perception modules the user has."""
@@ -154,6 +157,10 @@ class PPOSettings:
     """Width of the MLP encoder of the vector observations."""
     cnn_features: int = bounded(128, at_least=1, at_most=4096)
     """Width of the CNN encoder's output for vision."""
+    cnn_head: CnnHead = "flatten"
+    """How the CNN's last feature maps become its features: ``flatten`` (the paper's: a linear layer on the
+    flattened maps, one weight per place in the image) or ``keypoints`` (each map's expected position under a
+    spatial softmax and its value there, then the linear layer: the same weights wherever a target is)."""
 
     def __post_init__(self) -> None:
         # TOML gives lists; the settings stay hashable.

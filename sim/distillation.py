@@ -42,7 +42,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 from torch import nn
 
-from sim.config import SHA256_PIN, ConfigError, DistillationSettings, RunConfig, parse_start
+from sim.config import SHA256_PIN, CnnHead, ConfigError, DistillationSettings, RunConfig, parse_start
 from sim.control import muscle_excitation
 from sim.files import write_atomic
 from sim.perception import IMAGE_KEYS, Proprioception
@@ -144,11 +144,12 @@ class EstimatedTarget(BaseFeaturesExtractor):
         teacher_kwargs: dict[str, Any],
         vector_features: int = 128,
         cnn_features: int = 128,
+        cnn_head: CnnHead = "flatten",
     ):
         teacher = SimUserExtractor(teacher_space, **teacher_kwargs)
         super().__init__(observation_space, features_dim=teacher.features_dim)
         self.teacher_keys = list(teacher_space.spaces)
-        seen = SimUserExtractor(observation_space, vector_features, cnn_features)
+        seen = SimUserExtractor(observation_space, vector_features, cnn_features, cnn_head)
         target_size = int(np.prod(cast(spaces.Box, teacher_space["target"]).shape))
         width = seen.features_dim
         self.estimator = nn.Sequential(seen, nn.Linear(width, width), nn.LeakyReLU(), nn.Linear(width, target_size))
@@ -186,6 +187,7 @@ def decoupled_model(config: RunConfig, env: VecNormalize, run_dir: Path, teacher
             "teacher_kwargs": theirs.get("features_extractor_kwargs", {}),
             "vector_features": config.ppo.vector_features,
             "cnn_features": config.ppo.cnn_features,
+            "cnn_head": config.ppo.cnn_head,
         },
         **{key: theirs[key] for key in ("net_arch", "activation_fn", "log_std_init") if key in theirs},
     }

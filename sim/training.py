@@ -41,7 +41,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 from torch import nn
 
-from sim.config import ConfigError, RunConfig, StartPostureSettings, dump_config
+from sim.config import CnnHead, ConfigError, RunConfig, StartPostureSettings, dump_config
 from sim.env import SimUserEnv
 from sim.files import write_atomic
 from sim.perception import IMAGE_KEYS, Proprioception
@@ -93,9 +93,16 @@ def make_vec_env(config: RunConfig, n_envs: int | None = None, threads: int = 0)
 # -- policy ----------------------------------------------------------------------------------
 class SimUserExtractor(BaseFeaturesExtractor):
     """A small CNN for each image (``vision``, and ``fovea`` if there is one) and an MLP for every vector
-    observation, concatenated."""
+    observation, concatenated. ``cnn_head`` says how each CNN's last feature maps become its features
+    (``ppo.cnn_head``)."""
 
-    def __init__(self, observation_space: spaces.Dict, vector_features: int = 128, cnn_features: int = 128):
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        vector_features: int = 128,
+        cnn_features: int = 128,
+        cnn_head: CnnHead = "flatten",
+    ):
         shapes = {key: tuple(space.shape or ()) for key, space in observation_space.spaces.items()}
         vector_keys = [key for key in shapes if key not in IMAGE_KEYS]
         vector_size = sum(int(np.prod(shapes[key])) for key in vector_keys)
@@ -104,8 +111,8 @@ class SimUserExtractor(BaseFeaturesExtractor):
         self.vector_keys = vector_keys
         self.vector = nn.Sequential(nn.Linear(vector_size, vector_features), nn.LeakyReLU())
         # Attributes by name (not a ModuleDict), so that the eye's weights keep the names saved users have.
-        self.cnn = _image_encoder(shapes["vision"], cnn_features) if "vision" in shapes else None
-        self.fovea_cnn = _image_encoder(shapes["fovea"], cnn_features) if "fovea" in shapes else None
+        self.cnn = _image_encoder(shapes["vision"], cnn_features, cnn_head) if "vision" in shapes else None
+        self.fovea_cnn = _image_encoder(shapes["fovea"], cnn_features, cnn_head) if "fovea" in shapes else None
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
         vectors = torch.cat([observations[key].flatten(1) for key in self.vector_keys], dim=1)
@@ -117,17 +124,40 @@ class SimUserExtractor(BaseFeaturesExtractor):
         return torch.cat(features, dim=1)
 
 
-def _image_encoder(shape: tuple[int, ...], features: int) -> nn.Module:
-    """The paper's CNN: three strided convolutions, then a linear layer to ``features``."""
-    conv = nn.Sequential(
+class SpatialKeypoints(nn.Module):
+    """Each feature map as where it is strongest and how strong: the expected image position under its spatial
+    softmax (x and y in [-1, 1]), and the map's value averaged with those weights (a spatial soft-argmax, as in
+    Levine et al. 2016, "End-to-end training of deep visuomotor policies"). The same weights read a target at
+    every place of the image, where a flattened map's linear layer must learn each place from targets seen
+    there."""
+
+    def __init__(self, channels: int):
+        super().__init__()
+        self.log_temperature = nn.Parameter(torch.zeros(channels))
+
+    def forward(self, maps: torch.Tensor) -> torch.Tensor:
+        height, width = maps.shape[-2:]
+        flat = maps.flatten(2)
+        weights = torch.softmax(flat / self.log_temperature.exp()[None, :, None], dim=2)
+        ys = torch.linspace(-1.0, 1.0, height, device=maps.device).repeat_interleave(width)
+        xs = torch.linspace(-1.0, 1.0, width, device=maps.device).repeat(height)
+        return torch.cat([weights @ xs, weights @ ys, (weights * flat).sum(dim=2)], dim=1)
+
+
+def _image_encoder(shape: tuple[int, ...], features: int, head: CnnHead = "flatten") -> nn.Module:
+    """The paper's CNN: three strided convolutions, then (``flatten``) a linear layer on the flattened maps to
+    ``features``, or (``keypoints``) one on each map's :class:`SpatialKeypoints`."""
+    layers: list[nn.Module] = [
         nn.Conv2d(shape[0], 16, kernel_size=5, stride=2),
         nn.LeakyReLU(),
         nn.Conv2d(16, 32, kernel_size=3, stride=2),
         nn.LeakyReLU(),
         nn.Conv2d(32, 32, kernel_size=3, stride=2),
-        nn.LeakyReLU(),
-        nn.Flatten(),
-    )
+    ]
+    if head == "keypoints":
+        conv = nn.Sequential(*layers, SpatialKeypoints(32))
+    else:
+        conv = nn.Sequential(*layers, nn.LeakyReLU(), nn.Flatten())
     with torch.no_grad():
         flat = conv(torch.zeros(1, *shape)).shape[1]
     return nn.Sequential(conv, nn.Linear(flat, features), nn.LeakyReLU())
@@ -236,7 +266,11 @@ def make_model(config: RunConfig, env: VecEnv, run_dir: Path, policy_kwargs: dic
         policy_kwargs=policy_kwargs
         or {
             "features_extractor_class": SimUserExtractor,
-            "features_extractor_kwargs": {"vector_features": ppo.vector_features, "cnn_features": ppo.cnn_features},
+            "features_extractor_kwargs": {
+                "vector_features": ppo.vector_features,
+                "cnn_features": ppo.cnn_features,
+                **({"cnn_head": ppo.cnn_head} if ppo.cnn_head != "flatten" else {}),
+            },
             "net_arch": {"pi": list(ppo.net_arch), "vf": list(ppo.net_arch)},
             "activation_fn": nn.LeakyReLU,
             "log_std_init": ppo.log_std_init,

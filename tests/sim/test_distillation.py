@@ -22,7 +22,7 @@ from sim.control import ControlConfig
 from sim.distillation import StateBuffer, _update, as_absolute, distill, mean_action, pinned_teacher, teacher_action
 from sim.perception import FoveaConfig, VisionConfig
 from sim.start_user import resolve_start_user, sha256_file
-from sim.training import make_env
+from sim.training import SpatialKeypoints, make_env
 from sim.user import SHIPPED_USERS, latest_checkpoint, load_user
 
 #: The pointing user shipped from f14cbef to the issue 15 user: relative control at 100 Hz, the paper's targets.
@@ -150,6 +150,29 @@ def test_a_student_with_a_fovea_sees_through_both_eyes_and_learns_from_what_its_
     _update(student, optimiser, buffer, normalization, DistillationSettings(updates_per_rollout=3, batch_size=16), rng)
     assert any(not torch.equal(b, p) for b, p in zip(before, extractor.fovea_cnn.parameters(), strict=True))
     assert load_config(tmp_path / "config.toml").perception.fovea == FoveaConfig(width_px=32, height_px=32)
+
+
+def test_the_keypoint_head_reads_where_a_feature_is_wherever_it_is():
+    """A spatial soft-argmax gives a lone peak's place in the map, in [-1, 1] from left to right and top to
+    bottom, and the peak's value; a student config's ppo.cnn_head picks it and a saved student keeps it."""
+    head = SpatialKeypoints(2)
+    maps = torch.zeros(1, 2, 9, 13)
+    maps[0, 0, 0, 12] = 50.0  # top right
+    maps[0, 1, 6, 3] = 50.0  # two thirds down, a quarter across
+    x, y, value = head(maps).reshape(3, 2)
+    assert torch.allclose(x, torch.tensor([1.0, -0.5]), atol=1e-3)
+    assert torch.allclose(y, torch.tensor([-1.0, 0.5]), atol=1e-3)
+    assert torch.allclose(value, torch.tensor([50.0, 50.0]), atol=1e-2)
+
+
+def test_a_student_may_read_its_images_with_keypoints(tmp_path):
+    config = student_config(total_steps=20)
+    config = dataclasses.replace(config, ppo=dataclasses.replace(config.ppo, cnn_head="keypoints"))
+    distill(config, tmp_path, teacher=TEACHER, threads=1)
+    user = load_user(tmp_path)
+    encoder = user.policy.policy.features_extractor.cnn
+    assert any(isinstance(module, SpatialKeypoints) for module in encoder.modules())
+    assert load_config(tmp_path / "config.toml").ppo.cnn_head == "keypoints"
 
 
 def test_the_student_learns_the_teachers_actions_on_the_gathered_states(tmp_path):
