@@ -1,11 +1,13 @@
 import dataclasses
 import math
 
+import mujoco
 import numpy as np
 import pytest
 
 from sim.body import landmarks
 from sim.env import SimUserEnv
+from sim.perception import VisionConfig
 from sim.tasks.pointing.task import PointingConfig, PointingTask, iso_order, shaped_reward
 
 DT = 0.05
@@ -339,6 +341,42 @@ def test_a_share_of_the_targets_may_be_drawn_in_a_focus_box_and_the_rest_as_befo
         PointingConfig(focus_size_m=(0.1, 0.1))
     with pytest.raises(ValueError, match="focus_share"):
         PointingConfig(focus_share=1.5)
+
+
+def test_a_share_of_the_targets_may_stand_on_a_panel_that_the_eye_sees():
+    """With backdrop_share a panel stands behind the target, its face 2 mm behind the target's centre and the
+    target on it, turned no more than backdrop_tilt_deg; the eye sees it; without the share there is none."""
+    env = SimUserEnv(task_config=PointingConfig(backdrop_share=1.0, backdrop_tilt_deg=30.0), vision=VisionConfig())
+    geom = env.model.geom("pointing/backdrop").id
+    for seed in range(10):
+        obs, _ = env.reset(seed=seed)
+        task = env.task
+        # A geom of the world body: its place and orientation are the model's, which the task sets.
+        rotation = np.zeros(9)
+        mujoco.mju_quat2Mat(rotation, env.model.geom_quat[geom])
+        centre, rotation = env.model.geom_pos[geom], rotation.reshape(3, 3)
+        local = rotation.T @ (task.target_position - centre)  # the target in the panel's frame
+        thickness, width, height = env.model.geom_size[geom]
+        assert local[0] == pytest.approx(-thickness - 0.002)  # 2 mm in front of the face the user sees
+        # The whole target on the face where it fits, else at its middle.
+        assert abs(local[1]) <= max(width - task.target_radius_m, 0.0) + 1e-9
+        assert abs(local[2]) <= max(height - task.target_radius_m, 0.0) + 1e-9
+        assert 0.08 <= width <= 0.20 and 0.08 <= height <= 0.20
+        normal_tilt = math.degrees(math.acos(rotation[0, 0]))  # the panel's normal against straight ahead
+        assert normal_tilt <= math.degrees(math.acos(math.cos(math.radians(30)) ** 2)) + 1e-6
+        # The eye sees far more near surface than the target alone: the panel around it.
+        assert np.sum(obs["vision"][0] < 0.9) > 2 * np.sum(np.abs(obs["vision"][0] - obs["vision"][0].min()) < 0.01)
+    env.close()
+    plain = SimUserEnv(task_config=PointingConfig(), vision=False)
+    assert "pointing/backdrop" not in [plain.model.geom(i).name for i in range(plain.model.ngeom)]
+    half = SimUserEnv(task_config=PointingConfig(backdrop_share=0.5), vision=False)
+    shown = 0
+    for seed in range(60):
+        half.reset(seed=seed)
+        shown += bool(half.model.geom_pos[half.model.geom("pointing/backdrop").id][2] > -50)
+    assert 18 <= shown <= 42  # about half of 60 (binomial, p = 0.5: 18-42 holds with probability > 0.999)
+    with pytest.raises(ValueError, match="backdrop_share"):
+        PointingConfig(backdrop_share=2.0)
 
 
 def test_a_curriculum_can_give_the_targets_depth():

@@ -33,6 +33,9 @@ from sim.physics import SimState
 from sim.tasks.base import TaskStep
 
 TARGET_GEOM_GROUP = 2
+BACKDROP_HALF_THICKNESS_M = 0.01
+#: Where the backdrop waits while no target is shown on it: far below the scene, beyond every camera's far plane.
+BACKDROP_HIDDEN = (0.0, 0.0, -100.0)
 """Geom group of task objects; the eye camera draws it."""
 DEVICE_PREFIX = "device/"
 """Prefix of the device's names inside the task (so ``pointing/device/<name>`` in the scene)."""
@@ -77,6 +80,13 @@ class PointingConfig:
     """The focus box's centre relative to the right shoulder: forward, left, up (as ``device_position_m``)."""
     focus_size_m: tuple[float, float, float] = bounded((0.05, 0.20, 0.06), at_least=0, at_most=2)
     """The focus box's depth, width and height; its targets lie anywhere inside it."""
+    backdrop_share: float = bounded(0.0, at_least=0, at_most=1)
+    """The share of random targets shown on a panel, as a device's keys sit on its plate: a grey box 2 cm thick
+    whose face lies just behind the target, 16-40 cm square, turned up to ``backdrop_tilt_deg`` about the
+    vertical and the lateral axis, the target anywhere on it (0: none, the paper's empty background). A user
+    that sees learns on it that the target is not the largest near surface in view. The arm passes through it."""
+    backdrop_tilt_deg: float = bounded(45.0, at_least=0, at_most=90)
+    """The most a backdrop panel turns about the vertical and about the lateral axis, each drawn uniformly."""
     max_reach_m: float = bounded(0.0, at_least=0, at_most=3)
     """Random targets whose centre lies farther than this from the shoulder are drawn again (0: no limit, the
     paper's). The straight arm reaches about 0.72 m forward, and the far corners of a 30 cm deep volume with
@@ -207,6 +217,7 @@ class PointingTask:
         self._mocap_id = -1
         self._iso_start = 0
         self._geom_id = -1
+        self._backdrop_id = -1
         self._targets_done = 0
         self._inside_s = 0.0
         self._trial_s = 0.0
@@ -239,6 +250,19 @@ class PointingTask:
             contype=0,
             conaffinity=0,
         )
+        if c.backdrop_share:
+            spec.worldbody.add_geom(
+                name="backdrop",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[BACKDROP_HALF_THICKNESS_M, 0.1, 0.1],
+                # Built where the targets are: the scene's extent, and with it the eye's depth range, stays as
+                # without it. The task hides it at run time.
+                pos=self._plane_centre + np.array([0.1, 0.0, 0.0]),
+                rgba=[0.85, 0.85, 0.88, 1.0],
+                group=TARGET_GEOM_GROUP,
+                contype=0,
+                conaffinity=0,
+            )
         if c.device_path:
             self._attach_device(spec)
         return spec
@@ -254,6 +278,7 @@ class PointingTask:
         body_id = model.body(self.prefix + "target").id
         self._mocap_id = int(model.body_mocapid[body_id])
         self._geom_id = model.geom(self.prefix + "target").id
+        self._backdrop_id = model.geom(self.prefix + "backdrop").id if self.config.backdrop_share else -1
         if self.config.variant == "device":
             self.site_targets = device_targets(model, self.prefix + DEVICE_PREFIX, self.config.target_sites)
 
@@ -288,8 +313,34 @@ class PointingTask:
         self.target_radius_m = radius
         state.mocap_pos[self._mocap_id] = position
         model.geom_size[self._geom_id, 0] = radius
+        if self._backdrop_id >= 0:
+            self._place_backdrop(model, rng, position, radius)
         self._inside_s = 0.0
         self._trial_s = 0.0
+
+    def _place_backdrop(
+        self, model: mujoco.MjModel, rng: np.random.Generator, target: np.ndarray, radius: float
+    ) -> None:
+        """Behind the new target with ``backdrop_share``'s probability (random targets only), else out of sight."""
+        c, geom = self.config, self._backdrop_id
+        if c.variant != "random" or rng.random() >= c.backdrop_share:
+            model.geom_pos[geom] = BACKDROP_HIDDEN
+            return
+        half = rng.uniform(0.08, 0.20, size=2)
+        yaw, pitch = np.deg2rad(rng.uniform(-c.backdrop_tilt_deg, c.backdrop_tilt_deg, size=2))
+        quat = np.zeros(4)
+        mujoco.mju_euler2Quat(quat, [0.0, pitch, yaw], "xyz")
+        rotation = np.zeros(9)
+        mujoco.mju_quat2Mat(rotation, quat)
+        axes = rotation.reshape(3, 3)  # columns: the panel's normal (its -x face looks at the user), width, height
+        # The face 2 mm behind the target's centre, as a keypad's key sites sit; the target anywhere on the face.
+        along = rng.uniform(-1.0, 1.0, size=2) * np.maximum(half - radius, 0.0)
+        centre = (
+            target + axes[:, 0] * (0.002 + BACKDROP_HALF_THICKNESS_M) - axes[:, 1] * along[0] - axes[:, 2] * along[1]
+        )
+        model.geom_pos[geom] = centre
+        model.geom_quat[geom] = quat
+        model.geom_size[geom] = [BACKDROP_HALF_THICKNESS_M, half[0], half[1]]
 
     def _sample_position(self, rng: np.random.Generator) -> np.ndarray:
         c = self.config
