@@ -58,10 +58,10 @@ def scene_spec(
     spec.attach(arm_spec(body), prefix=BODY_PREFIX, frame=spec.worldbody.add_frame())
     spec.attach(task_spec, prefix=task_prefix, frame=spec.worldbody.add_frame())
     eye_pos = landmarks(body).torso_top + np.array([0.0, 0.0, eye.height_above_torso_m])
-    spec.worldbody.add_camera(name=EYE_CAMERA, pos=eye_pos, quat=_look_at_quat(eye_pos, focus), fovy=eye.fovy_deg)
+    quat = _look_at_quat(eye_pos, focus)
+    spec.worldbody.add_camera(name=EYE_CAMERA, pos=eye_pos, quat=quat, fovy=eye.fovy_deg)
     if eye.fovea_px is not None:
-        # Aimed at the focus here; `Fovea` turns it to the fingertip before each frame.
-        quat = _look_at_quat(eye_pos, focus)
+        # Aimed as the eye here; `Fovea` turns it to the fingertip before each frame.
         spec.worldbody.add_camera(name=FOVEA_CAMERA, pos=eye_pos, quat=quat, fovy=eye.fovea_fovy_deg)
     return spec
 

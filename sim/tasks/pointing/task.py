@@ -33,10 +33,10 @@ from sim.physics import SimState
 from sim.tasks.base import TaskStep
 
 TARGET_GEOM_GROUP = 2
+"""Geom group of task objects; the eye camera draws it."""
 BACKDROP_HALF_THICKNESS_M = 0.01
 #: Where the backdrop waits while no target is shown on it: far below the scene, beyond every camera's far plane.
 BACKDROP_HIDDEN = (0.0, 0.0, -100.0)
-"""Geom group of task objects; the eye camera draws it."""
 DEVICE_PREFIX = "device/"
 """Prefix of the device's names inside the task (so ``pointing/device/<name>`` in the scene)."""
 TARGET_SITE_PREFIX = "target"
