@@ -37,6 +37,9 @@ TARGET_GEOM_GROUP = 2
 BACKDROP_HALF_THICKNESS_M = 0.01
 #: Where the backdrop waits while no target is shown on it: far below the scene, beyond every camera's far plane.
 BACKDROP_HIDDEN = (0.0, 0.0, -100.0)
+BACKDROP_GREY = (0.85, 0.85, 0.88, 1.0)
+#: With ``backdrop_random_grey``: the range of a panel's grey level and the most each channel departs from it.
+BACKDROP_GREY_LEVELS, BACKDROP_TINT = (0.05, 0.95), 0.05
 DEVICE_PREFIX = "device/"
 """Prefix of the device's names inside the task (so ``pointing/device/<name>`` in the scene)."""
 TARGET_SITE_PREFIX = "target"
@@ -87,6 +90,10 @@ class PointingConfig:
     that sees learns on it that the target is not the largest near surface in view. The arm passes through it."""
     backdrop_tilt_deg: float = bounded(45.0, at_least=0, at_most=90)
     """The most a backdrop panel turns about the vertical and about the lateral axis, each drawn uniformly."""
+    backdrop_random_grey: bool = False
+    """Each backdrop panel a grey of its own, from a dark screen's (0.05) to a light plate's (0.95), each channel
+    tinted by up to 0.05, so that a user that sees learns the target's colour apart from any plate's rather than
+    from one grey (False: every panel the light grey 0.85, 0.85, 0.88)."""
     max_reach_m: float = bounded(0.0, at_least=0, at_most=3)
     """Random targets whose centre lies farther than this from the shoulder are drawn again (0: no limit, the
     paper's). The straight arm reaches about 0.72 m forward, and the far corners of a 30 cm deep volume with
@@ -258,7 +265,7 @@ class PointingTask:
                 # Built where the targets are: the scene's extent, and with it the eye's depth range, stays as
                 # without it. The task hides it at run time.
                 pos=self._plane_centre + np.array([0.1, 0.0, 0.0]),
-                rgba=[0.85, 0.85, 0.88, 1.0],
+                rgba=list(BACKDROP_GREY),
                 group=TARGET_GEOM_GROUP,
                 contype=0,
                 conaffinity=0,
@@ -341,6 +348,9 @@ class PointingTask:
         model.geom_pos[geom] = centre
         model.geom_quat[geom] = quat
         model.geom_size[geom] = [BACKDROP_HALF_THICKNESS_M, half[0], half[1]]
+        if c.backdrop_random_grey:
+            grey = rng.uniform(*BACKDROP_GREY_LEVELS) + rng.uniform(-BACKDROP_TINT, BACKDROP_TINT, size=3)
+            model.geom_rgba[geom, :3] = np.clip(grey, 0.0, 1.0)
 
     def _sample_position(self, rng: np.random.Generator) -> np.ndarray:
         c = self.config
