@@ -3,7 +3,7 @@ here, the issue's range: 1-15 cm log-uniform radii 35-65 cm in front of the shou
 (5-15 cm on its plane), at the rate the user was trained at.
 
     .venv/bin/python experiments/2026-12-15/evaluate_precise.py USER [--seeds 1000 2000 3000 4000 5000]
-        [--episodes 100] [--task own|issue|paper|iso] [--out DIR] [--max-reach-m M]
+        [--episodes 100] [--task own|issue|paper|iso] [--out DIR] [--max-reach-m M] [--no-panels]
 
 Prints one JSON line per seed (success overall and by radius band, Fitts a, b, R², peak velocity by width,
 throughput) and a last line with the mean and range of each over the seeds. The seeds are not the ones a test
@@ -25,7 +25,7 @@ from sim.evaluation import evaluate
 #: The paper's task (§4.2): 5-15 cm radii, uniform, on its plane 55 cm ahead, consecutive targets 30 cm apart.
 PAPER = {
     "target_radius_min_m": 0.05, "target_radius_max_m": 0.15, "target_radius_distribution": "uniform",
-    "plane_offset_forward_m": 0.55, "plane_depth_m": 0.0, "min_target_distance_m": 0.30,
+    "plane_offset_forward_m": 0.55, "plane_depth_m": 0.0, "min_target_distance_m": 0.30, "backdrop_share": 0.0,
 }  # fmt: skip
 #: Issue 15's range, whatever the user trained on: 1-15 cm log-uniform radii, 35-65 cm ahead, 30 cm each way.
 ISSUE = {
@@ -64,6 +64,9 @@ def main() -> int:
     parser.add_argument("--task", choices=["own", "issue", "paper", "iso"], default="own")
     parser.add_argument("--out", help="keep each seed's results under this folder")
     parser.add_argument("--max-reach-m", type=float, help="draw random targets no farther than this from the shoulder")
+    parser.add_argument("--no-panels", action="store_true",
+                        help="no target on a backdrop panel (a student trained with task_params.backdrop_share, "
+                             "on its teacher's task)")  # fmt: skip
     args = parser.parse_args()
     params, variant = {
         "own": ({}, None),
@@ -73,6 +76,8 @@ def main() -> int:
     }[args.task]
     if args.max_reach_m is not None:
         params = {**params, "max_reach_m": args.max_reach_m}
+    if args.no_panels:
+        params = {**params, "backdrop_share": 0.0}
     rows = []
     with tempfile.TemporaryDirectory() as scratch:
         for seed in args.seeds:

@@ -8,7 +8,7 @@ import pytest
 from sim.body import landmarks
 from sim.env import SimUserEnv
 from sim.perception import VisionConfig
-from sim.tasks.pointing.task import PointingConfig, PointingTask, iso_order, shaped_reward
+from sim.tasks.pointing.task import BACKDROP_GREY, BACKDROP_TINT, PointingConfig, PointingTask, iso_order, shaped_reward
 
 DT = 0.05
 
@@ -377,6 +377,28 @@ def test_a_share_of_the_targets_may_stand_on_a_panel_that_the_eye_sees():
     assert 18 <= shown <= 42  # about half of 60 (binomial, p = 0.5: 18-42 holds with probability > 0.999)
     with pytest.raises(ValueError, match="backdrop_share"):
         PointingConfig(backdrop_share=2.0)
+
+
+def test_with_backdrop_random_grey_each_panel_has_a_grey_of_its_own_from_dark_to_light():
+    """Without the option every panel is the light grey; with it the panels range from a dark screen's grey to a
+    light plate's, each channel near the panel's level, and the target stays green."""
+    greys = []
+    for random_grey in (False, True):
+        env = SimUserEnv(task_config=PointingConfig(backdrop_share=1.0, backdrop_random_grey=random_grey), vision=False)
+        geom, target = env.model.geom("pointing/backdrop").id, env.model.geom("pointing/target").id
+        colours = []
+        for seed in range(40):
+            env.reset(seed=seed)
+            colours.append(env.model.geom_rgba[geom].copy())
+            assert env.model.geom_rgba[target] == pytest.approx([0.1, 0.8, 0.1, 1.0])
+        greys.append(np.array(colours))
+        env.close()
+    assert greys[0] == pytest.approx(np.tile(BACKDROP_GREY, (40, 1)))
+    levels = greys[1][:, :3].mean(axis=1)
+    assert levels.min() < 0.3 and levels.max() > 0.7  # dark and light panels among 40 (uniform 0.05-0.95)
+    assert np.all(greys[1][:, :3] >= 0.0) and np.all(greys[1][:, :3] <= 1.0)
+    assert np.ptp(greys[1][:, :3], axis=1).max() <= 2 * BACKDROP_TINT + 1e-9  # grey, never green
+    assert np.all(greys[1][:, 3] == 1.0)
 
 
 def test_a_curriculum_can_give_the_targets_depth():
