@@ -207,15 +207,30 @@ def decoupled_model(config: RunConfig, env: VecNormalize, run_dir: Path, teacher
 
 
 # -- the gathered states -----------------------------------------------------------------------
+#: The most of the machine's memory a distillation's buffer may take; the rest is for the simulation, the
+#: networks and a second run beside it.
+BUFFER_MEMORY_SHARE = 0.5
+
+
 class StateBuffer:
     """The latest ``capacity`` student observations (raw, before normalisation) with the teacher's actions."""
 
-    def __init__(self, space: spaces.Dict, action_size: int, capacity: int):
+    def __init__(self, space: spaces.Dict, action_size: int, capacity: int, memory_bytes: int | None = None):
+        """Refuses (:class:`ConfigError`) a capacity whose states would fill more than ``BUFFER_MEMORY_SHARE`` of
+        ``memory_bytes`` (by default this machine's memory): such a run thrashes once its buffer fills."""
+        dtypes = {key: np.float16 if key in IMAGE_KEYS else np.float32 for key in space.spaces}
+        state_bytes = 4 * action_size + sum(
+            np.dtype(dtypes[key]).itemsize * math.prod(box.shape or ()) for key, box in space.spaces.items()
+        )
+        memory = memory_bytes or os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+        if capacity * state_bytes > BUFFER_MEMORY_SHARE * memory:
+            raise ConfigError(
+                f"distillation.buffer_size = {capacity} states of {state_bytes / 1e3:.0f} kB would take "
+                f"{capacity * state_bytes / 1e9:.1f} GB, more than half of this machine's {memory / 1e9:.0f} GB; "
+                f"set it to {int(BUFFER_MEMORY_SHARE * memory // state_bytes)} or fewer"
+            )
         self.capacity, self.size, self._next = capacity, 0, 0
-        self.obs = {
-            key: np.zeros((capacity, *(box.shape or ())), dtype=np.float16 if key in IMAGE_KEYS else np.float32)
-            for key, box in space.spaces.items()
-        }
+        self.obs = {key: np.zeros((capacity, *(box.shape or ())), dtype=dtypes[key]) for key, box in space.spaces.items()}
         self.actions = np.zeros((capacity, action_size), dtype=np.float32)
 
     def add(self, obs: dict[str, np.ndarray], actions: np.ndarray) -> None:
@@ -316,9 +331,6 @@ def distill(
     environment = environment_config(config, teacher_user.config)
     relearns = relearns_control(config, teacher_user.config)
 
-    checkpoint = open_run(config, run_dir, resume)
-    record_run(config, run_dir, teacher=settings.teacher)
-
     threads = threads or max(1, len(os.sched_getaffinity(0)))
     torch.set_num_threads(threads)
     vec = make_vec_env(environment, threads=threads)
@@ -335,6 +347,13 @@ def distill(
     learns_target = settings.learns == "target"
     if learns_target:
         _check_decoupled(student_keys, teacher_user)
+    teacher_space = cast(spaces.Dict, teacher_user.policy.observation_space)
+    labels_like = teacher_space["target"] if learns_target else view.action_space
+    label_size = int(np.prod(cast(spaces.Box, labels_like).shape))
+    # Before the run folder: a buffer that cannot fit is refused with nothing written.
+    buffer = StateBuffer(cast(spaces.Dict, view.observation_space), label_size, settings.buffer_size)
+    checkpoint = open_run(config, run_dir, resume)
+    record_run(config, run_dir, teacher=settings.teacher)
     vector_keys = [key for key in student_keys if key not in IMAGE_KEYS]
     if checkpoint is not None:
         step, path = checkpoint
@@ -363,10 +382,6 @@ def distill(
         optimiser.load_state_dict(state["optimiser"])
         student.num_timesteps = int(state["steps"])
 
-    teacher_space = cast(spaces.Dict, teacher_user.policy.observation_space)
-    labels_like = teacher_space["target"] if learns_target else env.action_space
-    label_size = int(np.prod(cast(spaces.Box, labels_like).shape))
-    buffer = StateBuffer(cast(spaces.Dict, view.observation_space), label_size, settings.buffer_size)
     rng = np.random.default_rng(config.training.seed + student.num_timesteps)
     events = task_entry(config.task).trial_events
     episodes = _StudentEpisodes(env.num_envs, events)

@@ -110,6 +110,19 @@ def test_a_student_that_cannot_learn_from_the_teacher_is_refused(tmp_path, chang
         distill(dataclasses.replace(student_config(), **change), tmp_path / "run", teacher=TEACHER, threads=1)
 
 
+def test_a_buffer_that_would_not_fit_in_memory_is_refused_before_anything_is_written(tmp_path):
+    """A state of the paper's eye is 9,600 float16 pixels beside the vectors: 10 million of them (about 200 GB)
+    fit no machine here; the error says how many would, and the run folder stays unwritten."""
+    with pytest.raises(ConfigError, match=r"buffer_size = 10000000 states of 19 kB would take 19\d\.\d GB, more than half"):
+        distill(student_config(buffer_size=10_000_000), tmp_path / "run", teacher=TEACHER, threads=1)
+    assert not (tmp_path / "run").exists()
+    space = spaces.Dict({"vision": spaces.Box(-1, 1, (1, 80, 120)), "stateful": spaces.Box(-1, 1, (4,))})
+    state = 2 * 9600 + 4 * 4 + 4 * 26
+    with pytest.raises(ConfigError, match=f"set it to {int(0.5 * 10**9 // state)} or fewer"):
+        StateBuffer(space, 26, capacity=30_000, memory_bytes=10**9)
+    assert StateBuffer(space, 26, capacity=25_000, memory_bytes=10**9).capacity == 25_000
+
+
 def test_the_teacher_is_named_and_must_be_the_configs(tmp_path):
     with pytest.raises(ConfigError, match="name the teacher"):
         distill(student_config(), tmp_path / "a", threads=1)
