@@ -230,7 +230,9 @@ class StateBuffer:
                 f"set it to {int(BUFFER_MEMORY_SHARE * memory // state_bytes)} or fewer"
             )
         self.capacity, self.size, self._next = capacity, 0, 0
-        self.obs = {key: np.zeros((capacity, *(box.shape or ())), dtype=dtypes[key]) for key, box in space.spaces.items()}
+        self.obs = {
+            key: np.zeros((capacity, *(box.shape or ())), dtype=dtypes[key]) for key, box in space.spaces.items()
+        }
         self.actions = np.zeros((capacity, action_size), dtype=np.float32)
 
     def add(self, obs: dict[str, np.ndarray], actions: np.ndarray) -> None:

@@ -113,7 +113,8 @@ def test_a_student_that_cannot_learn_from_the_teacher_is_refused(tmp_path, chang
 def test_a_buffer_that_would_not_fit_in_memory_is_refused_before_anything_is_written(tmp_path):
     """A state of the paper's eye is 9,600 float16 pixels beside the vectors: 10 million of them (about 200 GB)
     fit no machine here; the error says how many would, and the run folder stays unwritten."""
-    with pytest.raises(ConfigError, match=r"buffer_size = 10000000 states of 19 kB would take 19\d\.\d GB, more than half"):
+    too_many = r"buffer_size = 10000000 states of 19 kB would take 19\d\.\d GB, more than half"
+    with pytest.raises(ConfigError, match=too_many):
         distill(student_config(buffer_size=10_000_000), tmp_path / "run", teacher=TEACHER, threads=1)
     assert not (tmp_path / "run").exists()
     space = spaces.Dict({"vision": spaces.Box(-1, 1, (1, 80, 120)), "stateful": spaces.Box(-1, 1, (4,))})
