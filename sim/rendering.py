@@ -9,7 +9,6 @@ cannot be undone in this process. The result is written to ``MUJOCO_GL`` and
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import os
 import subprocess
@@ -176,6 +175,9 @@ class OffscreenRenderer:
             self._context = None
 
     def __del__(self) -> None:
-        # At interpreter shutdown the GL library may already be gone.
-        with contextlib.suppress(Exception):
+        # At interpreter shutdown the GL library, and this module's globals (contextlib among them), may already
+        # be gone: a bare try needs neither.
+        try:  # noqa: SIM105 - contextlib may be gone at shutdown
             self.close()
+        except Exception:
+            pass
