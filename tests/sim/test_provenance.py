@@ -74,7 +74,7 @@ def test_a_later_stage_starts_from_the_one_before_or_learns_from_a_teacher(tmp_p
         return shipped_provenance(folder, REPOSITORY, use_git=False)["stages"]
 
     distilled = stages("configs/pointing_near.toml", "configs/pointing_vision.toml")[1]
-    assert distilled["start"]["teacher"].startswith("git:8cfd29d")
+    assert distilled["start"]["teacher"].startswith("experiments/2026-12-24/absolute_sharpest@sha256:e891fa51")
     with pytest.raises(ValueError, match=r"configs/pointing_near\.toml is stage 2 of pointing but starts from scratch"):
         stages("configs/pointing_near.toml", "configs/pointing_near.toml")
 

@@ -383,25 +383,25 @@ async function deleteDevice(page) {
   log('step: device deleted after confirmation');
 }
 
-/** A keypad of 1.5 cm keys: the shipped user that sees learnt 5-15 cm targets, so its evaluation starts with the
+/** A keypad of 0.5 cm keys: the shipped user that sees learnt 1-15 cm targets, so its evaluation starts with the
  * user that reads them, and the form says why. */
 async function smallKeysStartWithTheUserThatReads(page) {
-  const sites = [0.07, 0, -0.07].map((y, index) => `<site name="target_${index + 1}" pos="-0.012 ${y} 0" size="0.015"/>`);
+  const sites = [0.07, 0, -0.07].map((y, index) => `<site name="target_${index + 1}" pos="-0.012 ${y} 0" size="0.005"/>`);
   const keypad = `<mujoco model="keys"><worldbody><body name="keys"><geom name="plate" type="box" size="0.01 0.12 0.04"/>${sites.join('')}</body></worldbody></mujoco>`;
   const upload = new FormData();
   upload.append('file', new Blob([keypad], { type: 'text/xml' }), 'keys.xml');
   const device = await apiPost('/devices', upload);
-  check(JSON.stringify(device.summary.site_radii_m) === '[0.015,0.015,0.015]', `site radii listed as ${JSON.stringify(device.summary.site_radii_m)}`);
+  check(JSON.stringify(device.summary.site_radii_m) === '[0.005,0.005,0.005]', `site radii listed as ${JSON.stringify(device.summary.site_radii_m)}`);
   // The list shows the upload once the page is built again.
   await page.getByRole('link', { name: 'Jobs', exact: true }).click();
   await page.getByRole('link', { name: 'Devices', exact: true }).click();
   await page.locator(`li.device[data-device-id="${device.id}"]`).getByRole('button', { name: 'Evaluate on this device' }).click();
   await page.locator('form.job-form').waitFor();
   const chosen = await page.getByLabel('Trained user', { exact: true }).inputValue();
-  check(chosen === 'shipped:pointing', `on 1.5 cm keys the form starts with ${chosen}`);
+  check(chosen === 'shipped:pointing', `on 0.5 cm keys the form starts with ${chosen}`);
   const why = await page.locator('.user-choice').textContent();
-  check(why.includes('smallest target is 1.5 cm') && why.includes('pointing_vision'), `the form says: ${why}`);
-  log(`step: on a keypad of 1.5 cm keys the form starts with the user that reads them: ${why}`);
+  check(why.includes('smallest target is 0.5 cm') && why.includes('targets of 1 cm and more') && why.includes('pointing_vision'), `the form says: ${why}`);
+  log(`step: on a keypad of 0.5 cm keys the form starts with the user that reads them: ${why}`);
 }
 
 async function signOut(page) {
