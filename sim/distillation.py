@@ -336,26 +336,30 @@ def distill(
     threads = threads or max(1, len(os.sched_getaffinity(0)))
     torch.set_num_threads(threads)
     vec = make_vec_env(environment, threads=threads)
-    available = list(cast(spaces.Dict, vec.observation_space).spaces)
-    student_keys, teacher_keys = _keys(config, available), _keys(teacher_user.config, available)
-    view = PrivilegedView(vec, student_keys, teacher_keys)
-    for key in teacher_keys:
-        theirs = cast(spaces.Dict, teacher_user.policy.observation_space)[key].shape
-        if cast(spaces.Dict, vec.observation_space)[key].shape != theirs:
-            raise ConfigError(
-                f"the teacher's {key!r} observation has shape {theirs}, this task's "
-                f"{cast(spaces.Dict, vec.observation_space)[key].shape}: give the student the teacher's task_params"
-            )
-    learns_target = settings.learns == "target"
-    if learns_target:
-        _check_decoupled(student_keys, teacher_user)
-    teacher_space = cast(spaces.Dict, teacher_user.policy.observation_space)
-    labels_like = teacher_space["target"] if learns_target else view.action_space
-    label_size = int(np.prod(cast(spaces.Box, labels_like).shape))
-    # Before the run folder: a buffer that cannot fit is refused with nothing written.
-    buffer = StateBuffer(cast(spaces.Dict, view.observation_space), label_size, settings.buffer_size)
-    checkpoint = open_run(config, run_dir, resume)
-    record_run(config, run_dir, teacher=settings.teacher)
+    try:  # a refused run closes its environments (a worker process lives on)
+        available = list(cast(spaces.Dict, vec.observation_space).spaces)
+        student_keys, teacher_keys = _keys(config, available), _keys(teacher_user.config, available)
+        view = PrivilegedView(vec, student_keys, teacher_keys)
+        for key in teacher_keys:
+            theirs = cast(spaces.Dict, teacher_user.policy.observation_space)[key].shape
+            if cast(spaces.Dict, vec.observation_space)[key].shape != theirs:
+                raise ConfigError(
+                    f"the teacher's {key!r} observation has shape {theirs}, this task's "
+                    f"{cast(spaces.Dict, vec.observation_space)[key].shape}: give the student the teacher's task_params"
+                )
+        learns_target = settings.learns == "target"
+        if learns_target:
+            _check_decoupled(student_keys, teacher_user)
+        teacher_space = cast(spaces.Dict, teacher_user.policy.observation_space)
+        labels_like = teacher_space["target"] if learns_target else view.action_space
+        label_size = int(np.prod(cast(spaces.Box, labels_like).shape))
+        # Before the run folder: a buffer that cannot fit is refused with nothing written.
+        buffer = StateBuffer(cast(spaces.Dict, view.observation_space), label_size, settings.buffer_size)
+        checkpoint = open_run(config, run_dir, resume)
+        record_run(config, run_dir, teacher=settings.teacher)
+    except BaseException:
+        vec.close()
+        raise
     vector_keys = [key for key in student_keys if key not in IMAGE_KEYS]
     if checkpoint is not None:
         step, path = checkpoint
