@@ -118,21 +118,23 @@ async function startEvaluation(page, device) {
   check(!(await page.getByLabel('label', { exact: true }).isChecked()), 'the site "label" is ticked');
 
   // The form is built from the tasks' declarations: a field per job parameter of pointing with its schema's
-  // default and bounds, and the device where the task puts it by default.
+  // bounds, starting at the value the chosen user was trained with (else the schema's default), and the device
+  // where the task puts it by default.
   const pointing = (await apiGet('/tasks')).tasks.find((task) => task.name === 'pointing');
   const parameters = Object.entries(pointing.job_parameters.properties);
+  const trained = (await apiGet('/trained-users')).find((user) => user.id === 'shipped:pointing_vision').config.task_params ?? {};
   const params = form.locator('[data-testid="task-params"]');
   check((await params.locator('input').count()) === parameters.length, `the form has ${await params.locator('input').count()} task parameters, pointing ${parameters.length}`);
   for (const [name, schema] of parameters) {
     const input = params.locator(`input[name="${name}"]`);
     check(await input.isVisible(), `no field for ${name}`);
     const shown = { value: Number(await input.inputValue()), min: Number(await input.getAttribute('min')), max: Number(await input.getAttribute('max')) };
-    const declared = { value: schema.default, min: schema.minimum ?? schema.exclusiveMinimum, max: schema.maximum };
-    check(JSON.stringify(shown) === JSON.stringify(declared), `${name}: the form shows ${JSON.stringify(shown)}, the task declares ${JSON.stringify(declared)}`);
+    const declared = { value: trained[name] ?? schema.default, min: schema.minimum ?? schema.exclusiveMinimum, max: schema.maximum };
+    check(JSON.stringify(shown) === JSON.stringify(declared), `${name}: the form shows ${JSON.stringify(shown)}, the user and the task declare ${JSON.stringify(declared)}`);
   }
   const position = await Promise.all(['forward (x)', 'left (y)', 'up (z)'].map(async (axis) => Number(await page.getByLabel(axis).inputValue())));
   check(JSON.stringify(position) === JSON.stringify(pointing.parameters.properties.device_position_m.default), `the device is placed at ${position} by default`);
-  log(`step: the form shows pointing's ${parameters.length} job parameters with their declared defaults and bounds`);
+  log(`step: the form shows pointing's ${parameters.length} job parameters with the user's trained values and their bounds`);
 
   // A user of another task is evaluated on its own task: no pointing targets, no device.
   await page.getByLabel('Trained user', { exact: true }).selectOption('shipped:tracking');
