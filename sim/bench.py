@@ -19,11 +19,15 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import torch
+from gymnasium import spaces
 
 from sim.body import MUSCLES
+from sim.config import DistillationSettings
 from sim.env import SimUserEnv
 from sim.perception import EYE_CAMERA, EYE_GEOM_GROUPS
 from sim.rendering import CameraView, OffscreenRenderer
+from sim.training import SimUserExtractor
 from sim.vec_env import BatchVecEnv
 
 TIMER_STAGES = (
@@ -166,6 +170,7 @@ def run(config: BenchConfig = BenchConfig()) -> None:
     vec.close()
     env.close()
     _shared_eyes(config, rng)
+    _cnn_gradient_steps(config, rng)
 
 
 def _shared_eyes(config: BenchConfig, rng: np.random.Generator) -> None:
@@ -201,6 +206,53 @@ def _shared_eyes(config: BenchConfig, rng: np.random.Generator) -> None:
     )
     for vec in vecs.values():
         vec.close()
+
+
+def _cnn_gradient_steps(config: BenchConfig, rng: np.random.Generator) -> None:
+    """Gradient steps/s of a seeing student's network (both views in colour and depth, as the shipped pointing
+    student's; a batch of distillation's size) with its images channels-last (the default) against the
+    default layout, in alternating rounds, on one thread."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    shapes = {"vision": (4, 80, 120), "fovea": (4, 64, 64), "proprioception": (48,)}
+    space = spaces.Dict({key: spaces.Box(-1.0, 1.0, shape=shape, dtype=np.float32) for key, shape in shapes.items()})
+    batch_size = DistillationSettings().batch_size
+    batch = {key: torch.as_tensor(rng.uniform(-1, 1, (batch_size, *shape)), dtype=torch.float32)
+             for key, shape in shapes.items()}  # fmt: skip
+    labels = torch.zeros(batch_size, len(MUSCLES))
+
+    def stepper(channels_last: bool) -> Callable[[], int]:
+        torch.manual_seed(0)
+        features = SimUserExtractor(space, cnn_head="keypoints", channels_last=channels_last)
+        network = torch.nn.Sequential(features, torch.nn.Linear(features.features_dim, len(MUSCLES)))
+        optimiser = torch.optim.Adam(network.parameters(), lr=1e-4)
+
+        def step() -> int:
+            loss = torch.nn.functional.mse_loss(network(batch), labels)
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            return 1
+
+        return step
+
+    steppers = {layout: stepper(layout) for layout in (True, False)}
+    rates: dict[bool, list[float]] = {True: [], False: []}
+    for _ in range(config.rounds):
+        for layout, step in steppers.items():
+            rates[layout].append(_rate(step, config.seconds / 3))
+    torch.set_num_threads(threads)
+    ratios = [a / b for a, b in zip(rates[True], rates[False], strict=True)]
+    _emit(
+        "cnn_gradient_steps_per_s",
+        statistics.median(rates[True]),
+        "steps/s",
+        batch=batch_size,
+        views="vision 4x80x120, fovea 4x64x64",
+        default_layout_steps_per_s=round(statistics.median(rates[False]), 2),
+        ratio_to_default_layout=round(statistics.median(ratios), 3),
+        ratios=[round(r, 3) for r in ratios],
+    )
 
 
 # -- training throughput ----------------------------------------------------------------------

@@ -102,13 +102,18 @@ class SimUserExtractor(BaseFeaturesExtractor):
         vector_features: int = 128,
         cnn_features: int = 128,
         cnn_head: CnnHead = "flatten",
+        channels_last: bool = True,
     ):
+        """``channels_last``: hand the CNNs their images in that memory layout, in which a gradient step on a
+        CPU takes about a quarter less time (``simuser bench``: ``cnn_gradient_steps_per_s``); the values are
+        the same."""
         shapes = {key: tuple(space.shape or ()) for key, space in observation_space.spaces.items()}
         vector_keys = [key for key in shapes if key not in IMAGE_KEYS]
         vector_size = sum(int(np.prod(shapes[key])) for key in vector_keys)
         images = [key for key in IMAGE_KEYS if key in shapes]
         super().__init__(observation_space, features_dim=vector_features + cnn_features * len(images))
         self.vector_keys = vector_keys
+        self._image_layout = torch.channels_last if channels_last else torch.contiguous_format
         self.vector = nn.Sequential(nn.Linear(vector_size, vector_features), nn.LeakyReLU())
         # Attributes by name (not a ModuleDict), so that the eye's weights keep the names saved users have.
         self.cnn = _image_encoder(shapes["vision"], cnn_features, cnn_head) if "vision" in shapes else None
@@ -118,9 +123,9 @@ class SimUserExtractor(BaseFeaturesExtractor):
         vectors = torch.cat([observations[key].flatten(1) for key in self.vector_keys], dim=1)
         features = [self.vector(vectors)]
         if self.cnn is not None:
-            features.append(self.cnn(observations["vision"]))
+            features.append(self.cnn(observations["vision"].contiguous(memory_format=self._image_layout)))
         if self.fovea_cnn is not None:
-            features.append(self.fovea_cnn(observations["fovea"]))
+            features.append(self.fovea_cnn(observations["fovea"].contiguous(memory_format=self._image_layout)))
         return torch.cat(features, dim=1)
 
 

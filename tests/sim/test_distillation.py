@@ -22,7 +22,7 @@ from sim.control import ControlConfig
 from sim.distillation import StateBuffer, _update, as_absolute, distill, mean_action, pinned_teacher, teacher_action
 from sim.perception import FoveaConfig, VisionConfig
 from sim.start_user import resolve_start_user, sha256_file
-from sim.training import SpatialKeypoints, make_env
+from sim.training import SimUserExtractor, SpatialKeypoints, make_env
 from sim.user import SHIPPED_USERS, latest_checkpoint, load_user
 
 #: The pointing user shipped from f14cbef to the issue 15 user: relative control at 100 Hz, the paper's targets.
@@ -187,6 +187,33 @@ def test_a_student_may_read_its_images_with_keypoints(tmp_path):
     encoder = user.policy.policy.features_extractor.cnn
     assert any(isinstance(module, SpatialKeypoints) for module in encoder.modules())
     assert load_config(tmp_path / "config.toml").ppo.cnn_head == "keypoints"
+
+
+@pytest.mark.parametrize("cnn_head", ["flatten", "keypoints"])
+def test_the_images_memory_layout_changes_neither_the_features_nor_their_gradients(cnn_head):
+    """The CNNs read their images channels-last (a faster gradient step on a CPU): the same weights give the
+    same features and the same gradients as in the default layout, and the weights keep their names."""
+    space = spaces.Dict(
+        {
+            "vision": spaces.Box(-1.0, 1.0, shape=(4, 40, 60), dtype=np.float32),
+            "fovea": spaces.Box(-1.0, 1.0, shape=(4, 32, 32), dtype=np.float32),
+            "proprioception": spaces.Box(-1.0, 1.0, shape=(12,), dtype=np.float32),
+        }
+    )
+    batch = {key: torch.rand(5, *box.shape) * 2 - 1 for key, box in space.spaces.items()}
+    results = {}
+    for channels_last in (True, False):
+        torch.manual_seed(0)
+        extractor = SimUserExtractor(space, cnn_head=cnn_head, channels_last=channels_last)
+        features = extractor(batch)
+        features.square().sum().backward()
+        gradients = {name: p.grad.clone() for name, p in extractor.named_parameters()}
+        results[channels_last] = features.detach(), gradients
+    (fast, fast_grads), (plain, plain_grads) = results[True], results[False]
+    assert torch.allclose(fast, plain, atol=1e-5) and fast.abs().mean() > 0.01
+    assert fast_grads.keys() == plain_grads.keys()
+    for name, gradient in fast_grads.items():
+        assert torch.allclose(gradient, plain_grads[name], rtol=1e-4, atol=1e-5), name
 
 
 def test_the_student_learns_the_teachers_actions_on_the_gathered_states(tmp_path):

@@ -63,6 +63,7 @@ def test_bench_prints_every_figure_as_json():
         "env_steps_per_s_depth_vision",
         "vec_env_steps_per_s_no_vision",
         "vec_env_steps_per_s_depth_vision_shared_eye",
+        "cnn_gradient_steps_per_s",
     }
     for name, row in figures.items():
         if name != "physics_timer_breakdown":
@@ -71,3 +72,4 @@ def test_bench_prints_every_figure_as_json():
     assert stages["step"]["fraction_of_step"] == 1.0
     assert 0 < stages["pos_kinematics"]["us_per_step"] < stages["step"]["us_per_step"]
     assert figures["env_steps_per_s_no_vision"]["raw_bound"] > 0
+    assert figures["cnn_gradient_steps_per_s"]["default_layout_steps_per_s"] > 0
