@@ -310,7 +310,8 @@ class DistillationSettings:
     batch_size: int = bounded(64, at_least=1, at_most=100_000)
     """On one core the eye's CNN learns from 64 states at a time at 0.84 ms a state, from 256 at 1.5 ms (cache)."""
     buffer_size: int = bounded(100_000, at_least=1, at_most=10_000_000)
-    """States kept (the oldest are dropped); an image state of the paper's eye takes about 20 kB."""
+    """States kept (the oldest are dropped); an image state of the paper's eye takes about 20 kB, of both eyes
+    in colour and depth about 69 kB."""
     learning_rate: float = bounded(3e-4, above=0, at_most=1)
 
     def __post_init__(self) -> None:

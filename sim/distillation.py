@@ -45,7 +45,7 @@ from torch import nn
 from sim.config import SHA256_PIN, CnnHead, ConfigError, DistillationSettings, RunConfig, parse_start
 from sim.control import muscle_excitation
 from sim.files import write_atomic
-from sim.perception import IMAGE_KEYS, Proprioception
+from sim.perception import IMAGE_KEYS, Proprioception, colour_planes
 from sim.start_user import resolve_start_user, sha256_file
 from sim.tasks import task_entry
 from sim.tasks.base import EpisodeTrials, TrialEvents
@@ -213,15 +213,34 @@ BUFFER_MEMORY_SHARE = 0.5
 
 
 class StateBuffer:
-    """The latest ``capacity`` student observations (raw, before normalisation) with the teacher's actions."""
+    """The latest ``capacity`` student observations (raw, before normalisation) with the teacher's actions.
 
-    def __init__(self, space: spaces.Dict, action_size: int, capacity: int, memory_bytes: int | None = None):
+    Images keep their depth planes as float16 and their colour planes (``colour_planes``: for an image key, the
+    planes that are colour) as the eye's 256 levels, one byte each and exact: a state of both views in colour
+    and depth then takes 68 kB where float16 throughout took 110 kB."""
+
+    def __init__(
+        self,
+        space: spaces.Dict,
+        action_size: int,
+        capacity: int,
+        memory_bytes: int | None = None,
+        colour_planes: dict[str, list[int]] | None = None,
+    ):
         """Refuses (:class:`ConfigError`) a capacity whose states would fill more than ``BUFFER_MEMORY_SHARE`` of
         ``memory_bytes`` (by default this machine's memory): such a run thrashes once its buffer fills."""
-        dtypes = {key: np.float16 if key in IMAGE_KEYS else np.float32 for key in space.spaces}
-        state_bytes = 4 * action_size + sum(
-            np.dtype(dtypes[key]).itemsize * math.prod(box.shape or ()) for key, box in space.spaces.items()
-        )
+        shapes = {key: tuple(box.shape or ()) for key, box in space.spaces.items()}
+        self._colour = {key: planes for key, planes in (colour_planes or {}).items() if planes and key in shapes}
+        self._other = {
+            key: [plane for plane in range(shapes[key][0]) if plane not in planes]
+            for key, planes in self._colour.items()
+        }
+        stored = {
+            key: (len(self._other[key]), *shapes[key][1:]) if key in self._colour else shapes[key] for key in shapes
+        }
+        dtypes = {key: np.float16 if key in IMAGE_KEYS else np.float32 for key in shapes}
+        state_bytes = 4 * action_size + sum(np.dtype(dtypes[key]).itemsize * math.prod(stored[key]) for key in shapes)
+        state_bytes += sum(len(planes) * math.prod(shapes[key][1:]) for key, planes in self._colour.items())
         memory = memory_bytes or os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
         if capacity * state_bytes > BUFFER_MEMORY_SHARE * memory:
             raise ConfigError(
@@ -230,22 +249,40 @@ class StateBuffer:
                 f"set it to {int(BUFFER_MEMORY_SHARE * memory // state_bytes)} or fewer"
             )
         self.capacity, self.size, self._next = capacity, 0, 0
-        self.obs = {
-            key: np.zeros((capacity, *(box.shape or ())), dtype=dtypes[key]) for key, box in space.spaces.items()
+        self.state_bytes = state_bytes
+        self._shapes = shapes
+        self.obs = {key: np.zeros((capacity, *stored[key]), dtype=dtypes[key]) for key in shapes}
+        self._levels = {
+            key: np.zeros((capacity, len(planes), *shapes[key][1:]), dtype=np.uint8)
+            for key, planes in self._colour.items()
         }
         self.actions = np.zeros((capacity, action_size), dtype=np.float32)
 
     def add(self, obs: dict[str, np.ndarray], actions: np.ndarray) -> None:
         rows = (self._next + np.arange(len(actions))) % self.capacity
         for key, values in obs.items():
-            self.obs[key][rows] = values
+            if key in self._colour:
+                self._levels[key][rows] = np.rint((values[:, self._colour[key]] + 1.0) * 127.5)
+                self.obs[key][rows] = values[:, self._other[key]]
+            else:
+                self.obs[key][rows] = values
         self.actions[rows] = actions
         self._next = int((rows[-1] + 1) % self.capacity)
         self.size = min(self.size + len(actions), self.capacity)
 
     def sample(self, count: int, rng: np.random.Generator) -> tuple[dict[str, np.ndarray], np.ndarray]:
         rows = rng.integers(0, self.size, size=count)
-        return {key: values[rows].astype(np.float32) for key, values in self.obs.items()}, self.actions[rows]
+        out = {}
+        for key, values in self.obs.items():
+            if key in self._colour:
+                image = np.empty((count, *self._shapes[key]), dtype=np.float32)
+                # As the eye makes them (sim.perception.Vision): level / 127.5 - 1 in float32, so exactly the same.
+                image[:, self._colour[key]] = self._levels[key][rows].astype(np.float32) / 127.5 - 1.0
+                image[:, self._other[key]] = values[rows]
+                out[key] = image
+            else:
+                out[key] = values[rows].astype(np.float32)
+        return out, self.actions[rows]
 
 
 # -- the policies' mean actions ------------------------------------------------------------------
@@ -354,7 +391,14 @@ def distill(
         labels_like = teacher_space["target"] if learns_target else view.action_space
         label_size = int(np.prod(cast(spaces.Box, labels_like).shape))
         # Before the run folder: a buffer that cannot fit is refused with nothing written.
-        buffer = StateBuffer(cast(spaces.Dict, view.observation_space), label_size, settings.buffer_size)
+        student_space = cast(spaces.Dict, view.observation_space)
+        views = {"vision": config.perception.vision, "fovea": config.perception.fovea}
+        colour = {
+            key: colour_planes(eye, cast(spaces.Box, student_space[key]).shape[0])
+            for key, eye in views.items()
+            if eye is not None and key in student_space.spaces
+        }
+        buffer = StateBuffer(student_space, label_size, settings.buffer_size, colour_planes=colour)
         checkpoint = open_run(config, run_dir, resume)
         record_run(config, run_dir, teacher=settings.teacher)
     except BaseException:

@@ -134,6 +134,13 @@ class FoveaConfig(VisionConfig):
     fovy_deg: float = bounded(12.0, above=0, at_most=170)
 
 
+def colour_planes(config: VisionConfig, planes: int) -> list[int]:
+    """Which of an image observation's ``planes`` (a frame's channels in ``ordered_channels`` order, then an older
+    frame's) are colour rather than depth."""
+    channels = config.ordered_channels
+    return [plane for plane in range(planes) if channels[plane % len(channels)] != "depth"]
+
+
 #: Geom groups the eye draws: task and device objects, and the arm's simple shapes.
 EYE_GEOM_GROUPS = (2, 5)
 

@@ -20,7 +20,7 @@ from sim.config import (
 )
 from sim.control import ControlConfig
 from sim.distillation import StateBuffer, _update, as_absolute, distill, mean_action, pinned_teacher, teacher_action
-from sim.perception import FoveaConfig, VisionConfig
+from sim.perception import FoveaConfig, VisionConfig, colour_planes
 from sim.start_user import resolve_start_user, sha256_file
 from sim.training import SimUserExtractor, SpatialKeypoints, make_env
 from sim.user import SHIPPED_USERS, latest_checkpoint, load_user
@@ -122,6 +122,30 @@ def test_a_buffer_that_would_not_fit_in_memory_is_refused_before_anything_is_wri
     with pytest.raises(ConfigError, match=f"set it to {int(0.5 * 10**9 // state)} or fewer"):
         StateBuffer(space, 26, capacity=30_000, memory_bytes=10**9)
     assert StateBuffer(space, 26, capacity=25_000, memory_bytes=10**9).capacity == 25_000
+
+
+def test_the_buffer_keeps_colour_exactly_in_a_byte_and_depth_in_half_a_float():
+    """An eye seeing colour and depth with its older frame (r, g, b, depth, then the same 100 ms earlier): the
+    buffer gives back the eye's colour values exactly and its depth within float16, each plane where it was,
+    in 3 + 2 bytes a pixel of a frame instead of 4 x 2."""
+    config = VisionConfig(channels=("depth", "r", "g", "b"), width_px=6, height_px=4, history_s=0.1)
+    assert colour_planes(config, 8) == [0, 1, 2, 4, 5, 6]
+    rng = np.random.default_rng(5)
+    levels = rng.integers(0, 256, size=(10, 8, 4, 6), dtype=np.uint8)
+    image = levels.astype(np.float32) / 127.5 - 1.0  # as the eye makes a colour plane
+    image[:, [3, 7]] = rng.uniform(-1, 1, size=(10, 2, 4, 6))
+    obs = {"vision": image, "stateful": rng.normal(size=(10, 4)).astype(np.float32)}
+    space = spaces.Dict({"vision": spaces.Box(-1, 1, (8, 4, 6)), "stateful": spaces.Box(-np.inf, np.inf, (4,))})
+    buffer = StateBuffer(space, 2, capacity=10, colour_planes={"vision": colour_planes(config, 8)})
+    assert buffer.state_bytes == 6 * 24 + 2 * 2 * 24 + 4 * 4 + 4 * 2
+    buffer.add(obs, np.arange(20, dtype=np.float32).reshape(10, 2))
+    sampled, actions = buffer.sample(50, np.random.default_rng(0))
+    rows = actions[:, 0].astype(int) // 2
+    assert sampled["vision"].dtype == np.float32
+    assert np.array_equal(sampled["vision"][:, colour_planes(config, 8)], image[rows][:, colour_planes(config, 8)])
+    np.testing.assert_allclose(sampled["vision"][:, [3, 7]], image[rows][:, [3, 7]], atol=1e-3)
+    assert not np.array_equal(sampled["vision"][:, [3, 7]], image[rows][:, [3, 7]])  # depth: float16, not exact
+    assert np.array_equal(sampled["stateful"], obs["stateful"][rows])
 
 
 def test_the_teacher_is_named_and_must_be_the_configs(tmp_path):
