@@ -76,8 +76,10 @@ def _distill(args: argparse.Namespace) -> None:
     if result.stopped:
         print(f"stopped at step {result.steps_done:,}; continue with --resume")
     else:
+        limit = " (the end of distillation.wall_time_limit_s)" if result.out_of_time else ""
         print(
-            f"distilled {result.steps_done:,} steps in {_format_duration(result.wall_time_s)}; policy: {result.policy}"
+            f"distilled {result.steps_done:,} steps in {_format_duration(result.wall_time_s)}{limit}; "
+            f"policy: {result.policy}"
         )
 
 

@@ -313,6 +313,10 @@ class DistillationSettings:
     """States kept (the oldest are dropped); an image state of the paper's eye takes about 20 kB, of both eyes
     in colour and depth about 69 kB."""
     learning_rate: float = bounded(3e-4, above=0, at_most=1)
+    wall_time_limit_s: float | None = bounded(None, above=0, at_most=30 * 24 * 3600)
+    """End the distillation once it has run this long from its first step (a resumed run's parts added up),
+    as if its steps were done: the policy is written and the run is a user. Where a run must fit a budget of
+    time (issue 17's hour: 3600); the steps it reached are in its metrics and provenance."""
 
     def __post_init__(self) -> None:
         check_bounds(self)

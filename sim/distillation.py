@@ -320,6 +320,8 @@ class DistillResult:
     wall_time_s: float
     policy: Path | None
     teacher: Path
+    out_of_time: bool = False
+    """Ended by ``distillation.wall_time_limit_s`` before its steps were done (the policy is written)."""
 
 
 def pinned_teacher(reference: str, folder: Path) -> str:
@@ -427,10 +429,12 @@ def distill(
     else:
         parameters = [p for name, p in student.policy.named_parameters() if name != "log_std"]
     optimiser = torch.optim.Adam(parameters, lr=settings.learning_rate)
+    earlier_wall_s = 0.0  # a resumed run's parts before this one
     if checkpoint is not None:
         state = torch.load(path.with_name(f"distill_{step}.pt"), weights_only=True)
         optimiser.load_state_dict(state["optimiser"])
         student.num_timesteps = int(state["steps"])
+        earlier_wall_s = float(state.get("wall_s", 0.0))
 
     rng = np.random.default_rng(config.training.seed + student.num_timesteps)
     events = task_entry(config.task).trial_events
@@ -439,9 +443,13 @@ def distill(
     last_checkpoint, total = student.num_timesteps, config.training.total_steps
     started = time.perf_counter()
     obs = cast(dict, env.reset())
-    stopped = False
+    stopped = out_of_time = False
+
+    def wall_s() -> float:
+        return earlier_wall_s + time.perf_counter() - started
+
     try:
-        while student.num_timesteps < total and not stopped:
+        while student.num_timesteps < total and not stopped and not out_of_time:
             rollout_start, rollout_step = time.perf_counter(), student.num_timesteps
             mixing = _mixing(settings, student.num_timesteps)
             for _ in range(settings.rollout_steps):
@@ -476,17 +484,19 @@ def distill(
             for hook in hooks or []:
                 hook(Progress(student.num_timesteps, total, rate, eta, metrics))
             if student.num_timesteps - last_checkpoint >= config.training.checkpoint_every_steps:
-                _checkpoint(student, optimiser, run_dir)
+                _checkpoint(student, optimiser, run_dir, wall_s())
                 last_checkpoint = student.num_timesteps
+            out_of_time = settings.wall_time_limit_s is not None and wall_s() >= settings.wall_time_limit_s
         policy = None
         if not stopped:
             policy = run_dir / FINAL_POLICY
             write_atomic(policy, lambda tmp: student.save(tmp))
             write_atomic(run_dir / FINAL_NORMALIZATION, lambda tmp: env.save(str(tmp)))
     finally:
-        _checkpoint(student, optimiser, run_dir)
+        _checkpoint(student, optimiser, run_dir, wall_s())
         env.close()
-    return DistillResult(student.num_timesteps, stopped, time.perf_counter() - started, policy, teacher_folder)
+    result = DistillResult(student.num_timesteps, stopped, time.perf_counter() - started, policy, teacher_folder)
+    return dataclasses.replace(result, out_of_time=out_of_time and not stopped)
 
 
 def _update(
@@ -541,9 +551,9 @@ def _estimate_error(
     }
 
 
-def _checkpoint(student: PPO, optimiser: torch.optim.Optimizer, run_dir: Path) -> None:
+def _checkpoint(student: PPO, optimiser: torch.optim.Optimizer, run_dir: Path, wall_s: float) -> None:
     save_checkpoint(student, run_dir)
-    state = {"optimiser": optimiser.state_dict(), "steps": student.num_timesteps}
+    state = {"optimiser": optimiser.state_dict(), "steps": student.num_timesteps, "wall_s": wall_s}
     path = run_dir / CHECKPOINTS / f"distill_{student.num_timesteps}.pt"
     write_atomic(path, lambda tmp: torch.save(state, tmp))
 
@@ -570,4 +580,10 @@ class _StudentEpisodes:
         def mean(values: list[float]) -> float | None:
             return round(float(np.mean(values[-episodes:])), 4) if values else None
 
-        return {"success_rate": mean(self.all), "student_success_rate": mean(self.alone), "episodes": len(self.all)}
+        # How many episodes the student's figure stands on: few while the teacher still acts now and then.
+        return {
+            "success_rate": mean(self.all),
+            "student_success_rate": mean(self.alone),
+            "student_episodes": min(episodes, len(self.alone)),
+            "episodes": len(self.all),
+        }

@@ -62,7 +62,10 @@ def test_a_distilled_student_is_a_user_with_its_teacher_pinned(tmp_path):
     # The mixing falls from all teacher to none over 40 steps and stays there.
     assert [line["teacher_mixing"] for line in lines] == [1.0, 0.5, 0.0, 0.0]
     assert all(line["loss"] > 0 for line in lines)
-    assert {"success_rate", "student_success_rate", "episodes", "steps_per_s"} <= set(lines[0])
+    assert {"success_rate", "student_success_rate", "student_episodes", "episodes", "steps_per_s"} <= set(lines[0])
+    for line in lines:  # the student's own figure says how many episodes it averages
+        assert 0 <= line["student_episodes"] <= min(100, line["episodes"])
+        assert (line["student_success_rate"] is None) == (line["student_episodes"] == 0)
     assert sorted(p.name for p in (tmp_path / "checkpoints").iterdir()) == [
         "distill_40.pt", "distill_80.pt", "step_40.zip", "step_80.zip", "vecnormalize_40.pkl", "vecnormalize_80.pkl",
     ]  # fmt: skip
@@ -95,6 +98,27 @@ def test_a_stopped_distillation_resumes_where_it_stopped(tmp_path):
         distill(config, tmp_path, teacher=TEACHER, threads=1)
     with pytest.raises(ConfigError, match="differs from the one"):
         distill(student_config(total_steps=200), tmp_path, teacher=TEACHER, resume=True, threads=1)
+
+
+def test_a_distillation_with_a_wall_time_limit_ends_as_a_user_when_its_parts_add_up_to_it(tmp_path):
+    """A limit of a microsecond ends the run after its first rollout with the policy written; a resumed run counts
+    the wall time of its earlier parts (kept in the checkpoint), so it ends after one more rollout."""
+    quick = student_config(total_steps=10_000, wall_time_limit_s=1e-6)
+    result = distill(quick, tmp_path / "quick", teacher=TEACHER, threads=1)
+    assert result.out_of_time and not result.stopped and result.steps_done == 20
+    assert result.policy == tmp_path / "quick" / "policy.zip" and load_user(tmp_path / "quick").policy is not None
+
+    stop = threading.Event()
+    hour = student_config(total_steps=10_000, wall_time_limit_s=3600)
+    first = distill(hour, tmp_path / "hour", teacher=TEACHER, hooks=[lambda progress: stop.set()], threads=1, stop=stop)
+    assert first.stopped and not first.out_of_time and first.steps_done == 22
+    path = tmp_path / "hour" / "checkpoints" / "distill_22.pt"
+    state = torch.load(path, weights_only=True)
+    assert 0 < state["wall_s"] < 3600
+    torch.save({**state, "wall_s": 3599.99}, path)  # as if the first part had taken the hour but a moment
+    second = distill(hour, tmp_path / "hour", teacher=TEACHER, resume=True, threads=1)
+    assert second.out_of_time and second.steps_done == 42 and (tmp_path / "hour" / "policy.zip").exists()
+    assert torch.load(tmp_path / "hour" / "checkpoints" / "distill_42.pt", weights_only=True)["wall_s"] > 3600
 
 
 @pytest.mark.parametrize(
