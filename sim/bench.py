@@ -173,13 +173,24 @@ def run(config: BenchConfig = BenchConfig()) -> None:
     _cnn_gradient_steps(config, rng)
 
 
+def _alternating_rates(
+    steps: dict[bool, Callable[[], int]], config: BenchConfig
+) -> tuple[dict[bool, list[float]], list[float]]:
+    """Each alternative's rate in ``config.rounds`` alternating rounds of ``seconds / 3``, and each round's ratio of
+    the ``True`` alternative to the ``False`` one."""
+    rates: dict[bool, list[float]] = {alternative: [] for alternative in steps}
+    for _ in range(config.rounds):
+        for alternative, step in steps.items():
+            rates[alternative].append(_rate(step, config.seconds / 3))
+    return rates, [a / b for a, b in zip(rates[True], rates[False], strict=True)]
+
+
 def _shared_eyes(config: BenchConfig, rng: np.random.Generator) -> None:
     """Steps/s of a vectorised env with depth vision whose eyes draw in one GL context (the default) against
     one context each, in alternating rounds."""
     envs = min(config.vec_envs, 8)
     actions = rng.uniform(-1, 1, size=(envs, len(MUSCLES))).astype(np.float32)
-    rates: dict[bool, list[float]] = {True: [], False: []}
-    vecs = {share: BatchVecEnv([SimUserEnv for _ in range(envs)], share_eye=share) for share in rates}
+    vecs = {share: BatchVecEnv([SimUserEnv for _ in range(envs)], share_eye=share) for share in (True, False)}
     for vec in vecs.values():
         vec.seed(0)
         vec.reset()
@@ -191,10 +202,7 @@ def _shared_eyes(config: BenchConfig, rng: np.random.Generator) -> None:
 
         return step
 
-    for _ in range(config.rounds):
-        for share, vec in vecs.items():
-            rates[share].append(_rate(stepper(vec), config.seconds / 3))
-    ratios = [a / b for a, b in zip(rates[True], rates[False], strict=True)]
+    rates, ratios = _alternating_rates({share: stepper(vec) for share, vec in vecs.items()}, config)
     _emit(
         "vec_env_steps_per_s_depth_vision_shared_eye",
         statistics.median(rates[True]),
@@ -236,13 +244,8 @@ def _cnn_gradient_steps(config: BenchConfig, rng: np.random.Generator) -> None:
 
         return step
 
-    steppers = {layout: stepper(layout) for layout in (True, False)}
-    rates: dict[bool, list[float]] = {True: [], False: []}
-    for _ in range(config.rounds):
-        for layout, step in steppers.items():
-            rates[layout].append(_rate(step, config.seconds / 3))
+    rates, ratios = _alternating_rates({layout: stepper(layout) for layout in (True, False)}, config)
     torch.set_num_threads(threads)
-    ratios = [a / b for a, b in zip(rates[True], rates[False], strict=True)]
     _emit(
         "cnn_gradient_steps_per_s",
         statistics.median(rates[True]),

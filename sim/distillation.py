@@ -235,12 +235,16 @@ class StateBuffer:
             key: [plane for plane in range(shapes[key][0]) if plane not in planes]
             for key, planes in self._colour.items()
         }
-        stored = {
-            key: (len(self._other[key]), *shapes[key][1:]) if key in self._colour else shapes[key] for key in shapes
-        }
-        dtypes = {key: np.float16 if key in IMAGE_KEYS else np.float32 for key in shapes}
-        state_bytes = 4 * action_size + sum(np.dtype(dtypes[key]).itemsize * math.prod(stored[key]) for key in shapes)
-        state_bytes += sum(len(planes) * math.prod(shapes[key][1:]) for key, planes in self._colour.items())
+        # (shape of a state, dtype) of each array kept: every observation, and each image's colour levels.
+        kept = {
+            key: ((len(self._other[key]), *shape[1:]) if key in self._colour else shape,
+                  np.float16 if key in IMAGE_KEYS else np.float32)
+            for key, shape in shapes.items()
+        }  # fmt: skip
+        levels = {key: ((len(planes), *shapes[key][1:]), np.uint8) for key, planes in self._colour.items()}
+        state_bytes = 4 * action_size + sum(
+            np.dtype(dtype).itemsize * math.prod(shape) for shape, dtype in [*kept.values(), *levels.values()]
+        )
         memory = memory_bytes or os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
         if capacity * state_bytes > BUFFER_MEMORY_SHARE * memory:
             raise ConfigError(
@@ -251,11 +255,8 @@ class StateBuffer:
         self.capacity, self.size, self._next = capacity, 0, 0
         self.state_bytes = state_bytes
         self._shapes = shapes
-        self.obs = {key: np.zeros((capacity, *stored[key]), dtype=dtypes[key]) for key in shapes}
-        self._levels = {
-            key: np.zeros((capacity, len(planes), *shapes[key][1:]), dtype=np.uint8)
-            for key, planes in self._colour.items()
-        }
+        self.obs = {key: np.zeros((capacity, *shape), dtype=dtype) for key, (shape, dtype) in kept.items()}
+        self._levels = {key: np.zeros((capacity, *shape), dtype=dtype) for key, (shape, dtype) in levels.items()}
         self.actions = np.zeros((capacity, action_size), dtype=np.float32)
 
     def add(self, obs: dict[str, np.ndarray], actions: np.ndarray) -> None:
@@ -495,8 +496,8 @@ def distill(
     finally:
         _checkpoint(student, optimiser, run_dir, wall_s())
         env.close()
-    result = DistillResult(student.num_timesteps, stopped, time.perf_counter() - started, policy, teacher_folder)
-    return dataclasses.replace(result, out_of_time=out_of_time and not stopped)
+    return DistillResult(student.num_timesteps, stopped, time.perf_counter() - started, policy, teacher_folder,
+                         out_of_time=out_of_time and not stopped)  # fmt: skip
 
 
 def _update(
